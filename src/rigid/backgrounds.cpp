@@ -520,6 +520,15 @@ BackgroundSource BackgroundSource::FromFolder(const fs::path& folder) {
   return source;
 }
 
+BackgroundSource BackgroundSource::FromFiles(const fs::path& folder, std::vector<fs::path> files) {
+  GRASPOSE_CHECK_ARG(!files.empty(), "background folder " << core::Quote(folder.string())
+                                                          << ": no images selected");
+  BackgroundSource source;
+  source.folder_ = folder;
+  source.image_files_ = std::move(files);
+  return source;
+}
+
 BackgroundSource BackgroundSource::FromFolderOrProcedural(const fs::path& folder) {
   return folder.empty() ? Procedural() : FromFolder(folder);
 }

@@ -64,6 +64,11 @@ class BackgroundSource {
   /// folder or has no image files. Files are decoded only when drawn.
   static BackgroundSource FromFolder(const std::filesystem::path& folder);
 
+  /// Some of a folder's images (`files`, e.g. the share kept for validation); `folder` names
+  /// them in messages. Throws std::invalid_argument if `files` is empty.
+  static BackgroundSource FromFiles(const std::filesystem::path& folder,
+                                    std::vector<std::filesystem::path> files);
+
   /// Procedural() when `folder` is empty, FromFolder(folder) otherwise.
   static BackgroundSource FromFolderOrProcedural(const std::filesystem::path& folder);
 

@@ -1,0 +1,520 @@
+#include "graspose/rigid/ape_data.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <map>
+#include <mutex>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
+#include <utility>
+
+#include "graspose/core/error.h"
+#include "graspose/core/progress.h"
+#include "graspose/geometry/rotation.h"
+#include "graspose/io/bop_dataset.h"
+#include "graspose/io/image_io.h"
+#include "graspose/rigid/augment.h"
+
+namespace graspose::rigid {
+namespace {
+
+namespace fs = std::filesystem;
+
+geometry::Box2 BoxFromBop(const io::BopBoxPx& box) {
+  geometry::Box2 result;
+  if (box.width <= 0 || box.height <= 0) return result;
+  // Box2's convention (geometry/box.h): the image spans [0, W] x [0, H].
+  result.x_min = box.x;
+  result.y_min = box.y;
+  result.x_max = box.x + box.width;
+  result.y_max = box.y + box.height;
+  return result;
+}
+
+geometry::Box2 ProjectedBox(const camera::PinholeCamera& camera, const geometry::Box3& box_O,
+                            const geometry::RigidTransform& X_CO) {
+  const Eigen::Matrix<double, 3, 8> corners_O = box_O.Corners();
+  Eigen::Matrix2Xd pixels(2, 8);
+  for (int i = 0; i < 8; ++i) {
+    const std::optional<Eigen::Vector2d> pixel = camera.Project(X_CO * corners_O.col(i));
+    if (!pixel.has_value()) return {};
+    pixels.col(i) = *pixel;
+  }
+  return geometry::Box2::Bound(pixels).Clip(camera.width_px(), camera.height_px());
+}
+
+cv::Mat ToBoxMask(cv::Size size, const geometry::Box2& box) {
+  cv::Mat mask(size, CV_8UC1, cv::Scalar(0));
+  const int x0 = std::max(0, static_cast<int>(std::floor(box.x_min)));
+  const int y0 = std::max(0, static_cast<int>(std::floor(box.y_min)));
+  const int x1 = std::min(size.width, static_cast<int>(std::ceil(box.x_max)));
+  const int y1 = std::min(size.height, static_cast<int>(std::ceil(box.y_max)));
+  if (x1 > x0 && y1 > y0) mask(cv::Rect(x0, y0, x1 - x0, y1 - y0)).setTo(255);
+  return mask;
+}
+
+// Blends the non-zero region of `mask` (dilated by `dilation_px`) of `image` onto a background
+// drawn from `backgrounds`.
+cv::Mat BlendOnto(const cv::Mat& image, const cv::Mat& mask, const BackgroundSource& backgrounds,
+                  const AugmentConfig& blend, double dilation_px, core::Rng& rng) {
+  cv::Mat region = mask;
+  const int radius = static_cast<int>(std::lround(dilation_px));
+  if (radius > 0) {
+    const cv::Mat disc =
+        cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * radius + 1, 2 * radius + 1));
+    cv::dilate(mask, region, disc);
+  }
+  const cv::Mat background = backgrounds.Next(image.size(), rng);
+  if (cv::countNonZero(region) == 0) return background;
+  BlendMode mode = BlendMode::kNormal;
+  if (blend.blend_mode == BlendModeChoice::kMixed ||
+      (blend.blend_mode == BlendModeChoice::kRandom && rng.Bernoulli(0.5))) {
+    mode = BlendMode::kMixed;
+  }
+  return BlendObject(image, region, background, mode);
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Crop geometry
+
+Eigen::Vector2d CropWindow::ImageToCrop(const Eigen::Vector2d& image_px, int crop_size) const {
+  const double scale = crop_size / side_px;
+  const Eigen::Vector2d corner = centre_px - Eigen::Vector2d::Constant(0.5 * side_px);
+  return (image_px - corner) * scale - Eigen::Vector2d::Constant(0.5);
+}
+
+Eigen::Vector2d CropWindow::CropToImage(const Eigen::Vector2d& crop_px, int crop_size) const {
+  const double scale = side_px / crop_size;
+  const Eigen::Vector2d corner = centre_px - Eigen::Vector2d::Constant(0.5 * side_px);
+  return corner + (crop_px + Eigen::Vector2d::Constant(0.5)) * scale;
+}
+
+CropWindow CropAroundBox(const geometry::Box2& box, double context) {
+  GRASPOSE_CHECK_ARG(!box.IsEmpty(), "CropAroundBox: the box is empty");
+  GRASPOSE_CHECK_ARG(std::isfinite(context) && context > 0.0,
+                     "CropAroundBox: context (" << context << ") must be positive");
+  CropWindow window;
+  window.centre_px = Eigen::Vector2d(0.5 * (box.x_min + box.x_max), 0.5 * (box.y_min + box.y_max));
+  window.side_px = context * std::max(box.Width(), box.Height());
+  return window;
+}
+
+CropWindow RoundToPixels(const CropWindow& window) {
+  const double side = std::max(1.0, std::round(window.side_px));
+  // The first covered pixel column (row): its left edge is at left - 0.5.
+  const double left = std::round(window.centre_px.x() - 0.5 * side + 0.5);
+  const double top = std::round(window.centre_px.y() - 0.5 * side + 0.5);
+  CropWindow rounded;
+  rounded.side_px = side;
+  rounded.centre_px = Eigen::Vector2d(left - 0.5 + 0.5 * side, top - 0.5 + 0.5 * side);
+  return rounded;
+}
+
+cv::Mat ResizeRegion(const cv::Mat& image, const cv::Rect& region, cv::Size size, bool nearest) {
+  GRASPOSE_CHECK_ARG(!image.empty(), "ResizeRegion: the image is empty");
+  GRASPOSE_CHECK_ARG(
+      region.width >= 1 && region.height >= 1 && size.width >= 1 && size.height >= 1,
+      "ResizeRegion: region " << region << " and size " << size << " must be non-empty");
+  const cv::Rect inside = region & cv::Rect(0, 0, image.cols, image.rows);
+  cv::Mat patch(region.size(), image.type(), cv::Scalar::all(0));
+  if (inside.area() > 0) {
+    image(inside).copyTo(
+        patch(cv::Rect(inside.x - region.x, inside.y - region.y, inside.width, inside.height)));
+  }
+  if (patch.size() == size) return patch;
+  int interpolation = cv::INTER_LINEAR;
+  if (nearest) {
+    interpolation = cv::INTER_NEAREST;
+  } else if (size.width < region.width && size.height < region.height) {
+    interpolation = cv::INTER_AREA;
+  }
+  cv::Mat resized;
+  cv::resize(patch, resized, size, 0, 0, interpolation);
+  return resized;
+}
+
+cv::Mat CropImage(const cv::Mat& image, const CropWindow& window, int crop_size, bool nearest) {
+  const CropWindow rounded = RoundToPixels(window);
+  const int side = static_cast<int>(rounded.side_px);
+  const int left = static_cast<int>(std::lround(rounded.centre_px.x() + 0.5 - 0.5 * side));
+  const int top = static_cast<int>(std::lround(rounded.centre_px.y() + 0.5 - 0.5 * side));
+  return ResizeRegion(image, cv::Rect(left, top, side, side), cv::Size(crop_size, crop_size),
+                      nearest);
+}
+
+cv::Mat MaskOutsideBox(const cv::Mat& crop, const CropWindow& window, const geometry::Box2& box) {
+  const Eigen::Vector2d a = window.ImageToCrop(Eigen::Vector2d(box.x_min, box.y_min), crop.cols);
+  const Eigen::Vector2d b = window.ImageToCrop(Eigen::Vector2d(box.x_max, box.y_max), crop.cols);
+  cv::Mat masked = cv::Mat::zeros(crop.size(), crop.type());
+  crop.copyTo(masked, ToBoxMask(crop.size(), geometry::Box2{a.x(), a.y(), b.x(), b.y()}));
+  return masked;
+}
+
+Eigen::Vector2d ImageToRegion(const Eigen::Vector2d& image_px, const cv::Rect& region,
+                              cv::Size size) {
+  return Eigen::Vector2d((image_px.x() - region.x + 0.5) * size.width / region.width - 0.5,
+                         (image_px.y() - region.y + 0.5) * size.height / region.height - 0.5);
+}
+
+Eigen::Vector2d RegionToImage(const Eigen::Vector2d& region_px, const cv::Rect& region,
+                              cv::Size size) {
+  return Eigen::Vector2d((region_px.x() + 0.5) * region.width / size.width - 0.5 + region.x,
+                         (region_px.y() + 0.5) * region.height / size.height - 0.5 + region.y);
+}
+
+namespace {
+
+double MeanFocal(const camera::Intrinsics& K) { return std::sqrt(K.fx * K.fy); }
+
+}  // namespace
+
+double NormalisedDepth(double tz_m, const CropWindow& window, const camera::Intrinsics& K,
+                       double diameter_m) {
+  return tz_m * window.side_px / MeanFocal(K) / diameter_m;
+}
+
+double DepthFromNormalised(double normalised, const CropWindow& window, const camera::Intrinsics& K,
+                           double diameter_m) {
+  return normalised * diameter_m * MeanFocal(K) / window.side_px;
+}
+
+Eigen::Matrix3d ViewingRayRotation(const camera::PinholeCamera& camera,
+                                   const Eigen::Vector2d& pixel) {
+  const Eigen::Vector3d ray = camera.Unproject(pixel).normalized();
+  return Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), ray).toRotationMatrix();
+}
+
+Eigen::Matrix3d RotationTarget(RotationFrame frame, const Eigen::Matrix3d& R_CO,
+                               const camera::PinholeCamera& camera,
+                               const Eigen::Vector2d& crop_centre_px) {
+  if (frame == RotationFrame::kCamera) return R_CO;
+  return ViewingRayRotation(camera, crop_centre_px).transpose() * R_CO;
+}
+
+Eigen::Matrix3d RotationFromTarget(RotationFrame frame, const Eigen::Matrix3d& R_target,
+                                   const camera::PinholeCamera& camera,
+                                   const Eigen::Vector2d& crop_centre_px) {
+  if (frame == RotationFrame::kCamera) return R_target;
+  return ViewingRayRotation(camera, crop_centre_px) * R_target;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Labelled images
+
+std::vector<ApeImageRecord> ListApeImages(const std::vector<fs::path>& split_dirs, int obj_id,
+                                          const geometry::Box3& box_O, MaskSource mask_source) {
+  std::vector<ApeImageRecord> records;
+  for (const fs::path& split : split_dirs) {
+    GRASPOSE_CHECK_ARG(fs::is_directory(split),
+                       "training data " << core::Quote(split.string()) << " is not a folder");
+    const std::vector<int> scene_ids = io::ListBopSceneIds(split);
+    GRASPOSE_CHECK_ARG(!scene_ids.empty(), "training data "
+                                               << core::Quote(split.string())
+                                               << " has no BOP scenes (folders NNNNNN with "
+                                                  "scene_camera.json)");
+    for (const int scene_id : scene_ids) {
+      const io::BopScene scene = io::ReadBopScene(split / io::BopIdString(scene_id));
+      std::optional<cv::Size> image_size;
+      for (const auto& [image_id, entry] : scene.images()) {
+        int instance = -1;
+        int count = 0;
+        for (size_t i = 0; i < entry.gt.size(); ++i) {
+          if (entry.gt[i].obj_id == obj_id) {
+            instance = static_cast<int>(i);
+            ++count;
+          }
+        }
+        if (count != 1) continue;
+        const std::optional<fs::path> rgb = scene.FindColorImage(image_id);
+        if (!rgb.has_value()) continue;
+        if (!image_size.has_value()) {
+          const cv::Mat first = io::ReadColorImage(*rgb);
+          image_size = first.size();
+        }
+        ApeImageRecord record;
+        record.scene_id = scene_id;
+        record.image_id = image_id;
+        record.rgb_path = *rgb;
+        record.intrinsics = entry.camera.ToIntrinsics(image_size->width, image_size->height);
+        record.X_CO = entry.gt[static_cast<size_t>(instance)].X_CO;
+        if (entry.gt_info.has_value()) {
+          record.box = BoxFromBop((*entry.gt_info)[static_cast<size_t>(instance)].bbox_visib);
+        } else {
+          record.box = ProjectedBox(camera::PinholeCamera(record.intrinsics), box_O, record.X_CO);
+        }
+        if (record.box.IsEmpty()) continue;
+        if (mask_source == MaskSource::kAuto || mask_source == MaskSource::kMaskVisib) {
+          record.mask_path = scene.FindMaskVisib(image_id, instance);
+        }
+        if (!record.mask_path.has_value() &&
+            (mask_source == MaskSource::kAuto || mask_source == MaskSource::kMask)) {
+          record.mask_path = scene.FindMask(image_id, instance);
+        }
+        records.push_back(std::move(record));
+      }
+    }
+  }
+  return records;
+}
+
+void SplitTrainVal(const std::vector<ApeImageRecord>& records, double val_fraction,
+                   std::vector<ApeImageRecord>* train, std::vector<ApeImageRecord>* val) {
+  train->clear();
+  val->clear();
+  size_t begin = 0;
+  while (begin < records.size()) {
+    size_t end = begin;
+    while (end < records.size() && records[end].scene_id == records[begin].scene_id &&
+           records[end].rgb_path.parent_path() == records[begin].rgb_path.parent_path()) {
+      ++end;
+    }
+    const size_t count = end - begin;
+    size_t held = static_cast<size_t>(std::floor(val_fraction * static_cast<double>(count)));
+    if (val_fraction > 0.0 && held == 0 && count >= 2) held = 1;
+    for (size_t i = begin; i < end; ++i) {
+      (i + held >= end ? val : train)->push_back(records[i]);
+    }
+    begin = end;
+  }
+}
+
+std::string FingerprintRecords(const std::vector<ApeImageRecord>& records) {
+  // FNV-1a over a canonical text of every record.
+  uint64_t hash = 1469598103934665603ull;
+  auto mix = [&hash](const std::string& text) {
+    for (const unsigned char c : text) {
+      hash ^= c;
+      hash *= 1099511628211ull;
+    }
+  };
+  for (const ApeImageRecord& record : records) {
+    std::ostringstream text;
+    text.precision(9);
+    // The whole pose and box: one rotation row or two box sides miss some changes (a rotation
+    // about the camera's x axis leaves row 0 as it is).
+    text << record.rgb_path.generic_string() << ' '
+         << (record.mask_path.has_value() ? record.mask_path->generic_string() : "-") << ' '
+         << record.X_CO.translation().transpose();
+    for (int i = 0; i < 9; ++i) text << ' ' << record.X_CO.rotation()(i / 3, i % 3);
+    text << ' ' << record.box.x_min << ' ' << record.box.y_min << ' ' << record.box.x_max << ' '
+         << record.box.y_max << ';';
+    mix(text.str());
+  }
+  char out[40];
+  std::snprintf(out, sizeof(out), "%zu-%016llx", records.size(),
+                static_cast<unsigned long long>(hash));
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Samples
+
+struct ApeSampler::State {
+  std::vector<ApeImageRecord> records;
+  ApeNetworkConfig network;
+  ApeDataConfig data;
+  BackgroundSource backgrounds = BackgroundSource::Procedural();
+  double diameter_m = 0.0;
+  bool training = true;
+
+  mutable std::mutex cache_mutex;
+  mutable std::map<int64_t, std::pair<cv::Mat, cv::Mat>> cache;  // index -> (image, mask)
+
+  std::pair<cv::Mat, cv::Mat> Load(int64_t index) const {
+    if (data.cache_images) {
+      std::lock_guard<std::mutex> lock(cache_mutex);
+      const auto found = cache.find(index);
+      if (found != cache.end()) return found->second;
+    }
+    const ApeImageRecord& record = records[static_cast<size_t>(index)];
+    cv::Mat image = io::ReadColorImage(record.rgb_path);
+    GRASPOSE_CHECK_ARG(
+        image.cols == record.intrinsics.width_px && image.rows == record.intrinsics.height_px,
+        core::Quote(record.rgb_path.string())
+            << " is " << image.cols << " x " << image.rows
+            << " px, but the other images of its scene are " << record.intrinsics.width_px << " x "
+            << record.intrinsics.height_px);
+    cv::Mat mask;
+    if (record.mask_path.has_value()) {
+      mask = io::ReadMask(*record.mask_path);
+      GRASPOSE_CHECK_ARG(mask.size() == image.size(),
+                         "mask " << core::Quote(record.mask_path->string()) << " is " << mask.cols
+                                 << " x " << mask.rows << " px, its image " << image.cols << " x "
+                                 << image.rows);
+    } else {
+      mask = ToBoxMask(image.size(), record.box);
+    }
+    std::pair<cv::Mat, cv::Mat> loaded(image, mask);
+    if (data.cache_images) {
+      std::lock_guard<std::mutex> lock(cache_mutex);
+      cache.emplace(index, loaded);
+    }
+    return loaded;
+  }
+};
+
+ApeSampler::ApeSampler(std::vector<ApeImageRecord> records, const ApeNetworkConfig& network,
+                       const ApeDataConfig& data, BackgroundSource backgrounds, double diameter_m,
+                       bool training)
+    : state_(std::make_unique<State>()) {
+  network.ValidateOrThrow();
+  data.ValidateOrThrow();
+  GRASPOSE_CHECK_ARG(!records.empty(), "ApeSampler: no labelled images");
+  GRASPOSE_CHECK_ARG(std::isfinite(diameter_m) && diameter_m > 0.0,
+                     "ApeSampler: diameter_m (" << diameter_m << ") must be positive");
+  state_->records = std::move(records);
+  state_->network = network;
+  state_->data = data;
+  state_->backgrounds = std::move(backgrounds);
+  state_->diameter_m = diameter_m;
+  state_->training = training;
+}
+
+ApeSampler::~ApeSampler() = default;
+
+void ApeSampler::Preload(const core::ProgressOptions& progress) {
+  if (!state_->data.cache_images) return;
+  core::ProgressBar bar(state_->training ? "loading training images" : "loading validation images",
+                        size(), progress);
+  for (int64_t i = 0; i < size(); ++i) {
+    state_->Load(i);
+    bar.Advance();
+  }
+  bar.Finish();
+}
+
+int64_t ApeSampler::size() const { return static_cast<int64_t>(state_->records.size()); }
+
+const std::vector<ApeImageRecord>& ApeSampler::records() const { return state_->records; }
+
+ApeSample ApeSampler::Make(int64_t index, core::Rng& rng) const {
+  GRASPOSE_CHECK_ARG(index >= 0 && index < size(),
+                     "ApeSampler::Make: index " << index << " is outside [0, " << size() << ")");
+  const State& s = *state_;
+  const ApeImageRecord& record = s.records[static_cast<size_t>(index)];
+  const auto [image, mask] = s.Load(index);
+  const camera::PinholeCamera camera(record.intrinsics);
+  const ApeNetworkConfig& net = s.network;
+  const ApeDataConfig& data = s.data;
+  // Validation always blends (unseen backgrounds); training keeps the capture background with
+  // keep_background_probability.
+  const bool blend = !s.training || !rng.Bernoulli(data.keep_background_probability);
+  const std::optional<Eigen::Vector2d> origin_px = camera.Project(record.X_CO.translation());
+  GRASPOSE_CHECK_ARG(origin_px.has_value(), core::Quote(record.rgb_path.string())
+                                                << ": the object origin is behind the camera");
+  ApeSample sample;
+
+  // Detector input: the whole image, zoomed about a random point while training.
+  {
+    const cv::Size out(net.detector_width_px, net.detector_height_px);
+    cv::Rect region(0, 0, image.cols, image.rows);
+    if (s.training && data.detector_zoom > 1.0) {
+      const double log_zoom = std::log(data.detector_zoom);
+      const double zoom = std::exp(rng.Uniform(-log_zoom, log_zoom));
+      const int width = std::max(8, static_cast<int>(std::lround(image.cols / zoom)));
+      const int height = std::max(8, static_cast<int>(std::lround(image.rows / zoom)));
+      // Keep the box centre within the middle 80% of the region.
+      const double cx = 0.5 * (record.box.x_min + record.box.x_max);
+      const double cy = 0.5 * (record.box.y_min + record.box.y_max);
+      const double fx = rng.Uniform(0.1, 0.9);
+      const double fy = rng.Uniform(0.1, 0.9);
+      region = cv::Rect(static_cast<int>(std::lround(cx - fx * width)),
+                        static_cast<int>(std::lround(cy - fy * height)), width, height);
+    }
+    cv::Mat detector_image = ResizeRegion(image, region, out, false);
+    if (blend) {
+      const cv::Mat detector_mask = ResizeRegion(mask, region, out, true);
+      const double scale = static_cast<double>(out.width) / region.width;
+      detector_image = BlendOnto(detector_image, detector_mask, s.backgrounds, data.blend,
+                                 data.blend.mask_dilation_px * scale, rng);
+    }
+    const Eigen::Vector2d top_left =
+        ImageToRegion(Eigen::Vector2d(record.box.x_min, record.box.y_min), region, out);
+    const Eigen::Vector2d bottom_right =
+        ImageToRegion(Eigen::Vector2d(record.box.x_max, record.box.y_max), region, out);
+    geometry::Box2 box{top_left.x(), top_left.y(), bottom_right.x(), bottom_right.y()};
+    box = box.Clip(out.width, out.height);
+    sample.detector_centre_px =
+        Eigen::Vector2d(0.5 * (box.x_min + box.x_max), 0.5 * (box.y_min + box.y_max));
+    sample.detector_size_px = Eigen::Vector2d(box.Width(), box.Height());
+    sample.detector_image =
+        s.training
+            ? ApplyPhotometricJitter(detector_image, SamplePhotometricJitter(data.blend, rng))
+            : detector_image;
+  }
+
+  // The crop, jittered as the detector's boxes will be.
+  CropWindow window = CropAroundBox(record.box, net.crop_context);
+  if (s.training) {
+    window.centre_px += Eigen::Vector2d(rng.Uniform(-1.0, 1.0), rng.Uniform(-1.0, 1.0)) *
+                        (data.crop_shift * window.side_px);
+    window.side_px *= std::exp(rng.Uniform(-data.crop_scale, data.crop_scale));
+  }
+  window = RoundToPixels(window);
+  sample.window = window;
+  const int size = net.crop_size_px;
+  cv::Mat crop = CropImage(image, window, size, false);
+  if (blend) {
+    const cv::Mat crop_mask = CropImage(mask, window, size, true);
+    crop = BlendOnto(crop, crop_mask, s.backgrounds, data.blend,
+                     data.blend.mask_dilation_px * size / window.side_px, rng);
+  }
+  if (s.training) crop = ApplyPhotometricJitter(crop, SamplePhotometricJitter(data.blend, rng));
+  Eigen::Vector2d origin_in_crop = window.ImageToCrop(*origin_px, size);
+  Eigen::Matrix3d rotation_target =
+      RotationTarget(net.rotation_frame, record.X_CO.rotation(), camera, window.centre_px);
+  geometry::Box2 box_in_crop;
+  {
+    const Eigen::Vector2d a =
+        window.ImageToCrop(Eigen::Vector2d(record.box.x_min, record.box.y_min), size);
+    const Eigen::Vector2d b =
+        window.ImageToCrop(Eigen::Vector2d(record.box.x_max, record.box.y_max), size);
+    box_in_crop = geometry::Box2{a.x(), a.y(), b.x(), b.y()};
+  }
+  if (s.training && data.crop_rotation_deg > 0.0 &&
+      net.rotation_frame == RotationFrame::kViewingRay) {
+    // Roll about the viewing ray: crop point p (about the centre) moves to M p with
+    // M = [c s; -s c] (cv::getRotationMatrix2D), i.e. points of the ray frame turn by Rz(-a).
+    const double angle_deg = rng.Uniform(-data.crop_rotation_deg, data.crop_rotation_deg);
+    const double angle = angle_deg * 3.14159265358979323846 / 180.0;
+    const cv::Point2f centre(0.5f * (size - 1), 0.5f * (size - 1));
+    const cv::Mat M = cv::getRotationMatrix2D(centre, angle_deg, 1.0);
+    cv::warpAffine(crop, crop, M, crop.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT101);
+    const double c = std::cos(angle), sn = std::sin(angle);
+    auto turn = [&](const Eigen::Vector2d& p) {
+      const Eigen::Vector2d d = p - Eigen::Vector2d(centre.x, centre.y);
+      return Eigen::Vector2d(centre.x + c * d.x() + sn * d.y(), centre.y - sn * d.x() + c * d.y());
+    };
+    origin_in_crop = turn(origin_in_crop);
+    Eigen::Matrix2Xd corners(2, 4);
+    corners << box_in_crop.x_min, box_in_crop.x_max, box_in_crop.x_max, box_in_crop.x_min,
+        box_in_crop.y_min, box_in_crop.y_min, box_in_crop.y_max, box_in_crop.y_max;
+    for (int i = 0; i < 4; ++i) corners.col(i) = turn(corners.col(i));
+    box_in_crop = geometry::Box2::Bound(corners);
+    Eigen::Matrix3d Rz = Eigen::Matrix3d::Identity();
+    Rz(0, 0) = c;
+    Rz(0, 1) = sn;
+    Rz(1, 0) = -sn;
+    Rz(1, 1) = c;
+    rotation_target = Rz * rotation_target;
+  }
+  sample.crop = crop;
+  if (net.mask_outside_box) {
+    sample.rotation_crop = cv::Mat::zeros(crop.size(), crop.type());
+    crop.copyTo(sample.rotation_crop, ToBoxMask(crop.size(), box_in_crop));
+  } else {
+    sample.rotation_crop = crop;
+  }
+  sample.origin_in_crop_px = origin_in_crop;
+  sample.normalised_depth =
+      NormalisedDepth(record.X_CO.translation().z(), window, record.intrinsics, s.diameter_m);
+  sample.rotation_target = rotation_target;
+  return sample;
+}
+
+}  // namespace graspose::rigid

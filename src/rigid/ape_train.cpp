@@ -1,0 +1,504 @@
+#include "graspose/rigid/ape_train.h"
+
+#include <torch/nn/functional/loss.h>
+#include <torch/optim/adam.h>
+#include <torch/types.h>
+#include <torch/utils.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <optional>
+#include <sstream>
+
+#include "graspose/core/error.h"
+#include "graspose/core/log.h"
+#include "graspose/core/process.h"
+#include "graspose/io/json_config.h"
+#include "graspose/learn/checkpoint.h"
+#include "graspose/learn/data_loader.h"
+#include "graspose/learn/heatmap.h"
+#include "graspose/learn/metrics_log.h"
+#include "graspose/learn/rotation_layers.h"
+#include "graspose/learn/torch_setup.h"
+#include "graspose/learn/trainer.h"
+#include "graspose/rigid/ape_data.h"
+#include "graspose/rigid/ape_network.h"
+
+namespace graspose::rigid {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+constexpr double kPi = 3.14159265358979323846;
+// Training losses are averaged and logged every this many steps.
+constexpr int64_t kLogEvery = 20;
+// Validation samples draw from this stream of the seed, apart from the training samples.
+constexpr uint64_t kValidationStream = 0x76616c;
+
+std::string Fixed(double value, int digits) {
+  char text[64];
+  std::snprintf(text, sizeof(text), "%.*f", digits, value);
+  return text;
+}
+
+// The fields that may change between a run and its resumption.
+json ComparableConfig(const ApeTrainConfig& config) {
+  json out = ToJson(config);
+  out.erase("loader_workers");
+  out.erase("device");
+  out.erase("threads");
+  return out;
+}
+
+// The first field (as a JSON pointer) where `a` and `b` differ.
+std::string FirstDifference(const json& a, const json& b) {
+  const json patch = json::diff(a, b);
+  return patch.empty() ? std::string() : patch.front().value("path", std::string());
+}
+
+// Background sources for training and validation: a folder's images are split 4:1, the
+// procedural generators serve both (validation draws come from another stream).
+std::pair<BackgroundSource, BackgroundSource> SplitBackgrounds(const std::string& folder) {
+  if (folder.empty()) return {BackgroundSource::Procedural(), BackgroundSource::Procedural()};
+  const BackgroundSource all = BackgroundSource::FromFolder(folder);
+  std::vector<fs::path> train, val;
+  for (size_t i = 0; i < all.image_files().size(); ++i) {
+    (i % 5 == 4 ? val : train).push_back(all.image_files()[i]);
+  }
+  GRASPOSE_CHECK_ARG(!val.empty() && !train.empty(),
+                     "background folder " << core::Quote(folder) << " has "
+                                          << all.image_files().size()
+                                          << " images; training needs at least 5 (every "
+                                             "5th is kept for validation)");
+  return {BackgroundSource::FromFiles(folder, train), BackgroundSource::FromFiles(folder, val)};
+}
+
+learn::CheckpointManifest MakeManifest(const ApeTrainConfig& config, const ObjectConfig& object,
+                                       double diameter_m, const std::string& fingerprint,
+                                       int64_t step, int64_t epoch) {
+  learn::CheckpointManifest manifest;
+  manifest.model = "ape";
+  manifest.config = {
+      {"network", ToJson(config.network)}, {"object", ToJson(object)}, {"diameter_m", diameter_m}};
+  manifest.seed = static_cast<uint64_t>(config.seed);
+  manifest.step = step;
+  manifest.epoch = epoch;
+  manifest.dataset_fingerprint = fingerprint;
+  return manifest;
+}
+
+json ValidationMetrics(const ApeValidation& v) {
+  return {{"val_loss", v.loss},
+          {"val_detector_iou", v.detector_iou},
+          {"val_position_error_cm", v.position_error_cm},
+          {"val_rotation_error_deg", v.rotation_error_deg},
+          {"val_5cm5deg", v.rate_5cm5deg}};
+}
+
+// The validation set, made once: its samples are the same at every evaluation.
+struct ValidationSet {
+  std::vector<ApeBatch> batches;
+  std::vector<std::vector<int64_t>> indices;  // Record index of every sample, per batch.
+  std::vector<std::vector<CropWindow>> windows;
+};
+
+ValidationSet MakeValidationSet(const ApeSampler& sampler, const ApeNetworkConfig& network,
+                                int batch_size, uint64_t seed) {
+  ValidationSet set;
+  for (int64_t begin = 0; begin < sampler.size(); begin += batch_size) {
+    std::vector<ApeSample> samples;
+    std::vector<int64_t> indices;
+    std::vector<CropWindow> windows;
+    for (int64_t i = begin; i < std::min<int64_t>(sampler.size(), begin + batch_size); ++i) {
+      core::Rng rng = learn::SampleRng(seed ^ kValidationStream, 0, i);
+      samples.push_back(sampler.Make(i, rng));
+      indices.push_back(i);
+      windows.push_back(samples.back().window);
+    }
+    set.batches.push_back(CollateApeSamples(samples, network));
+    set.indices.push_back(std::move(indices));
+    set.windows.push_back(std::move(windows));
+  }
+  return set;
+}
+
+ApeValidation Validate(ApeNetworkImpl& network, const ValidationSet& set, const ApeSampler& sampler,
+                       const ApeTrainConfig& config, double diameter_m, const c10::Device& device,
+                       int64_t step) {
+  torch::NoGradGuard no_grad;
+  network.eval();
+  ApeValidation result;
+  result.step = step;
+  int64_t count = 0;
+  int64_t within = 0;
+  const ApeNetworkConfig& net = config.network;
+  for (size_t b = 0; b < set.batches.size(); ++b) {
+    const ApeBatch batch = set.batches[b].To(device);
+    const ApeLosses losses = ComputeApeLosses(network, batch, config.loss);
+    const int64_t n = batch.size();
+    result.loss += losses.total.item<double>() * static_cast<double>(n);
+    // Detector boxes.
+    const torch::Tensor detector = network.ForwardDetector(batch.detector_images).back().cpu();
+    const learn::HeatmapPeaks peaks = learn::FindHeatmapPeaks(detector.narrow(1, 0, 1));
+    const torch::Tensor centres = set.batches[b].detector_centres;
+    const torch::Tensor sizes = set.batches[b].detector_sizes;
+    // Position and rotation.
+    const torch::Tensor position_peaks = learn::SubpixelPeak(losses.position_heatmaps.cpu());
+    const torch::Tensor depths = losses.predicted_depths.cpu();
+    const torch::Tensor angles =
+        learn::GeodesicAngles(losses.predicted_rotations, batch.rotations).cpu();
+    for (int64_t i = 0; i < n; ++i) {
+      const double px = peaks.xy[i][0][0].item<double>();
+      const double py = peaks.xy[i][0][1].item<double>();
+      const int64_t cx = std::clamp<int64_t>(std::lround(px), 0, detector.size(3) - 1);
+      const int64_t cy = std::clamp<int64_t>(std::lround(py), 0, detector.size(2) - 1);
+      const double w = detector[i][1][cy][cx].item<double>() * net.detector_width_px / 4.0;
+      const double h = detector[i][2][cy][cx].item<double>() * net.detector_height_px / 4.0;
+      const double tw = sizes[i][0].item<double>() * net.detector_width_px / 4.0;
+      const double th = sizes[i][1].item<double>() * net.detector_height_px / 4.0;
+      const double tx = centres[i][0].item<double>();
+      const double ty = centres[i][1].item<double>();
+      const geometry::Box2 predicted{px - w / 2, py - h / 2, px + w / 2, py + h / 2};
+      const geometry::Box2 truth{tx - tw / 2, ty - th / 2, tx + tw / 2, ty + th / 2};
+      result.detector_iou += predicted.IoU(truth);
+
+      const ApeImageRecord& record =
+          sampler.records()[static_cast<size_t>(set.indices[b][static_cast<size_t>(i)])];
+      const CropWindow& window = set.windows[b][static_cast<size_t>(i)];
+      const camera::PinholeCamera camera(record.intrinsics);
+      const Eigen::Vector2d in_crop((position_peaks[i][0].item<double>() + 0.5) * 4.0 - 0.5,
+                                    (position_peaks[i][1].item<double>() + 0.5) * 4.0 - 0.5);
+      const double tz = std::max(1e-3, DepthFromNormalised(depths[i].item<double>(), window,
+                                                           record.intrinsics, diameter_m));
+      const Eigen::Vector3d t =
+          camera.PositionFromCentreAndDepth(window.CropToImage(in_crop, net.crop_size_px), tz);
+      const double position_error = (t - record.X_CO.translation()).norm();
+      const double angle_deg = angles[i].item<double>() * 180.0 / kPi;
+      result.position_error_cm += 100.0 * position_error;
+      result.rotation_error_deg += angle_deg;
+      if (position_error <= 0.05 && angle_deg <= 5.0) ++within;
+      ++count;
+    }
+  }
+  const double total = static_cast<double>(std::max<int64_t>(1, count));
+  result.loss /= total;
+  result.detector_iou /= total;
+  result.position_error_cm /= total;
+  result.rotation_error_deg /= total;
+  result.rate_5cm5deg = static_cast<double>(within) / total;
+  network.train();
+  return result;
+}
+
+ApeValidation ValidationFromMetrics(const json& metrics, int64_t step) {
+  ApeValidation v;
+  v.step = step;
+  v.loss = metrics.value("val_loss", 0.0);
+  v.detector_iou = metrics.value("val_detector_iou", 0.0);
+  v.position_error_cm = metrics.value("val_position_error_cm", 0.0);
+  v.rotation_error_deg = metrics.value("val_rotation_error_deg", 0.0);
+  v.rate_5cm5deg = metrics.value("val_5cm5deg", 0.0);
+  return v;
+}
+
+// Checks that `out_dir` is new, empty, or an earlier run of this config; returns true to
+// resume.
+bool PrepareOutput(const fs::path& out_dir, const ApeTrainConfig& config) {
+  const fs::path config_path = out_dir / kApeTrainConfigFile;
+  if (fs::exists(config_path)) {
+    const ApeTrainConfig before =
+        ApeTrainConfigFromJson(io::ReadJsonFile(config_path), config_path.string());
+    const std::string difference =
+        FirstDifference(ComparableConfig(before), ComparableConfig(config));
+    GRASPOSE_CHECK_ARG(
+        difference.empty(),
+        core::Quote(out_dir.string())
+            << " holds a training run with another config (first difference: " << difference
+            << "); resume with the same config or choose a new output folder");
+    return learn::CheckpointExists(out_dir / kApeCheckpointDir);
+  }
+  if (fs::is_directory(out_dir)) {
+    GRASPOSE_CHECK_ARG(fs::is_empty(out_dir),
+                       "output folder " << core::Quote(out_dir.string())
+                                        << " is not empty and holds no " << kApeTrainConfigFile
+                                        << ": it is not a training output; choose an empty or "
+                                           "new folder");
+  }
+  fs::create_directories(out_dir);
+  return false;
+}
+
+}  // namespace
+
+json ToJson(const ApeValidation& v) {
+  json out = ValidationMetrics(v);
+  out["step"] = v.step;
+  return out;
+}
+
+json ToJson(const ApeTrainSummary& summary) {
+  return {{"out_dir", summary.out_dir.string()},
+          {"train_images", summary.train_images},
+          {"val_images", summary.val_images},
+          {"steps", summary.steps},
+          {"steps_this_run", summary.steps_this_run},
+          {"resumed", summary.resumed},
+          {"stop_reason", summary.stop_reason},
+          {"best", ToJson(summary.best)},
+          {"last", ToJson(summary.last)},
+          {"elapsed_s", summary.elapsed_s},
+          {"steps_per_s", summary.steps_per_s}};
+}
+
+ApeTrainSummary TrainApe(const std::vector<fs::path>& train_splits, const ObjectConfig& object,
+                         const ApeTrainConfig& config, const fs::path& out_dir,
+                         const core::ProgressOptions& progress) {
+  const auto start = std::chrono::steady_clock::now();
+  config.ValidateOrThrow();
+  object.ValidateOrThrow();
+
+  // Data.
+  std::vector<ApeImageRecord> records =
+      ListApeImages(train_splits, object.obj_id, object.Box(), config.data.blend.mask_source);
+  std::string folders;
+  for (const fs::path& split : train_splits) {
+    folders += (folders.empty() ? "" : ", ") + core::Quote(split.string());
+  }
+  GRASPOSE_CHECK_ARG(!records.empty(), "no labelled images of object "
+                                           << core::Quote(object.name) << " (obj_id "
+                                           << object.obj_id << ") in " << folders
+                                           << ": the dataset is empty or labels another object");
+  std::vector<ApeImageRecord> train_records, val_records;
+  SplitTrainVal(records, config.data.val_fraction, &train_records, &val_records);
+  GRASPOSE_CHECK_ARG(!train_records.empty(), "no training images left after holding out "
+                                                 << val_records.size() << " for validation");
+  GRASPOSE_CHECK_ARG(
+      !val_records.empty() || config.data.val_fraction == 0.0,
+      "too few labelled images (" << records.size() << ") to hold out views for validation");
+  if (val_records.empty()) val_records.push_back(train_records.back());
+  const std::string fingerprint = FingerprintRecords(records);
+  const double diameter_m = object.BoxDiameter();
+  const auto [train_backgrounds, val_backgrounds] = SplitBackgrounds(config.data.backgrounds_dir);
+
+  // Output folder, torch, network, optimizer.
+  const bool resume = PrepareOutput(out_dir, config);
+  io::WriteJsonFile(out_dir / kApeTrainConfigFile, ToJson(config));
+  WriteObjectFile(out_dir / "object.json", object);
+  learn::TorchConfig torch_config;
+  torch_config.device = config.device;
+  torch_config.seed = static_cast<uint64_t>(config.seed);
+  torch_config.threads = config.threads;
+  const learn::TorchRuntime runtime = learn::SetUpTorch(torch_config);
+  ApeNetwork network(config.network);
+  network->to(runtime.device);
+  torch::optim::Adam optimizer(network->parameters(),
+                               torch::optim::AdamOptions(config.schedule.base_learning_rate)
+                                   .weight_decay(config.weight_decay));
+  const learn::LearningRateSchedule schedule(config.schedule);
+  learn::EarlyStopping early_stopping(config.early_stopping);
+
+  ApeTrainSummary summary;
+  summary.out_dir = out_dir;
+  summary.train_images = static_cast<int64_t>(train_records.size());
+  summary.val_images = static_cast<int64_t>(val_records.size());
+  int64_t step = 0;
+  double time_before_s = 0.0;
+  const fs::path checkpoint_dir = out_dir / kApeCheckpointDir;
+  const fs::path model_dir = out_dir / kApeModelDir;
+  if (resume) {
+    const learn::CheckpointManifest manifest =
+        learn::LoadCheckpoint(checkpoint_dir, *network, &optimizer);
+    GRASPOSE_CHECK_ARG(manifest.dataset_fingerprint == fingerprint,
+                       core::Quote(out_dir.string())
+                           << " was trained on other data (fingerprint "
+                           << manifest.dataset_fingerprint << ", these images give " << fingerprint
+                           << "); choose a new output folder");
+    step = manifest.step;
+    const json& m = manifest.metrics;
+    json state = {{"best_value", m.contains("early_best_value") ? m["early_best_value"] : json()},
+                  {"best_step", m.value("early_best_step", int64_t{-1})},
+                  {"evaluations_since_best", m.value("early_evaluations_since_best", 0)}};
+    early_stopping.RestoreState(state);
+    time_before_s = m.value("train_time_s", 0.0);
+    if (learn::CheckpointExists(model_dir)) {
+      const learn::CheckpointManifest best = learn::ReadCheckpointManifest(model_dir);
+      summary.best = ValidationFromMetrics(best.metrics, best.step);
+    }
+    summary.resumed = true;
+    GRASPOSE_LOG(kInfo) << "train: resuming " << core::Quote(out_dir.string()) << " at step "
+                        << step << " of " << config.steps;
+  }
+  learn::MetricsLog log = resume ? learn::MetricsLog::Resume(out_dir / kApeMetricsFile, step)
+                                 : learn::MetricsLog::Create(out_dir / kApeMetricsFile);
+
+  ApeSampler train_sampler(train_records, config.network, config.data, train_backgrounds,
+                           diameter_m, true);
+  ApeSampler val_sampler(val_records, config.network, config.data, val_backgrounds, diameter_m,
+                         false);
+  train_sampler.Preload(progress);
+  val_sampler.Preload(progress);
+  const ValidationSet validation = MakeValidationSet(val_sampler, config.network, config.batch_size,
+                                                     static_cast<uint64_t>(config.seed));
+  GRASPOSE_LOG(kInfo) << "train: " << train_records.size() << " training and " << val_records.size()
+                      << " validation images of " << core::Quote(object.name) << "; "
+                      << train_backgrounds.Describe() << "; " << runtime.Describe();
+
+  learn::DataLoaderConfig loader_config;
+  loader_config.batch_size = config.batch_size;
+  loader_config.num_workers = config.loader_workers;
+  loader_config.prefetch_batches = 4;
+  loader_config.shuffle = true;
+  loader_config.drop_last = static_cast<int64_t>(train_records.size()) >= config.batch_size;
+  const ApeNetworkConfig network_config = config.network;
+  learn::DataLoader<ApeSample, ApeBatch> loader(
+      train_sampler.size(), static_cast<uint64_t>(config.seed), loader_config,
+      [&train_sampler](int64_t index, core::Rng& rng) { return train_sampler.Make(index, rng); },
+      [network_config](std::vector<ApeSample> samples) {
+        return CollateApeSamples(samples, network_config);
+      });
+  const int64_t batches_per_epoch = loader.batches_per_epoch();
+
+  auto save_checkpoint = [&](int64_t at_step, double time_s) {
+    learn::CheckpointManifest manifest =
+        MakeManifest(config, object, diameter_m, fingerprint, at_step, at_step / batches_per_epoch);
+    const json state = early_stopping.State();
+    if (state["best_value"].is_number()) manifest.metrics["early_best_value"] = state["best_value"];
+    manifest.metrics["early_best_step"] = state["best_step"];
+    manifest.metrics["early_evaluations_since_best"] = state["evaluations_since_best"];
+    manifest.metrics["train_time_s"] = time_s;
+    learn::SaveCheckpoint(checkpoint_dir, *network, &optimizer, manifest);
+  };
+
+  core::ProgressBar bar("training", config.steps, progress);
+  bar.Set(step);
+  network->train();
+  const int64_t first_step = step;
+  std::map<std::string, double> running;
+  int64_t running_count = 0;
+  int64_t loader_epoch = -1;
+  summary.stop_reason = "completed";
+  const auto run_start = std::chrono::steady_clock::now();
+  auto train_time = [&] {
+    return time_before_s +
+           std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
+  };
+  while (step < config.steps) {
+    const int64_t epoch = step / batches_per_epoch;
+    if (epoch != loader_epoch) {
+      loader.StartEpoch(epoch, step % batches_per_epoch);
+      loader_epoch = epoch;
+    }
+    std::optional<ApeBatch> batch = loader.Next();
+    GRASPOSE_CHECK_INTERNAL(batch.has_value(), "the data loader ended epoch " << epoch << " early");
+    const double learning_rate = schedule.At(step);
+    learn::SetLearningRate(optimizer, learning_rate);
+    const fs::path last_good =
+        learn::CheckpointExists(checkpoint_dir) ? checkpoint_dir : fs::path();
+    ApeLosses losses;
+    try {
+      losses = ComputeApeLosses(*network, batch->To(runtime.device), config.loss);
+    } catch (const std::invalid_argument& error) {
+      // The SVD layer rejects a non-finite network output: the weights have diverged.
+      if (std::string(error.what()).find("finite") == std::string::npos) throw;
+      learn::CheckLossesFinite({{"rotation", std::numeric_limits<double>::quiet_NaN()}}, step,
+                               last_good);
+      throw;
+    }
+    const std::map<std::string, double> values = {
+        {"loss", losses.total.item<double>()},
+        {"loss_detector", losses.detector.item<double>()},
+        {"loss_position", losses.position.item<double>()},
+        {"loss_depth", losses.depth.item<double>()},
+        {"loss_rotation", losses.rotation.item<double>()}};
+    learn::CheckLossesFinite(values, step, last_good);
+    optimizer.zero_grad();
+    losses.total.backward();
+    optimizer.step();
+    ++step;
+    for (const auto& [name, value] : values) running[name] += value;
+    ++running_count;
+    bar.Set(step);
+    bar.SetStatus("loss " + Fixed(values.at("loss"), 3) + ", rot " +
+                  Fixed(values.at("loss_rotation") * 180.0 / kPi, 1) + " deg");
+
+    const bool last = step == config.steps;
+    if (step % kLogEvery == 0 || last) {
+      learn::MetricsEntry entry;
+      entry.step = step;
+      entry.epoch = epoch;
+      entry.learning_rate = learning_rate;
+      entry.time_s = train_time();
+      for (const auto& [name, sum] : running) entry.values[name] = sum / running_count;
+      entry.values["loss_rotation_deg"] = entry.values["loss_rotation"] * 180.0 / kPi;
+      log.Append(entry);
+      running.clear();
+      running_count = 0;
+    }
+    bool stop = false;
+    if (step % config.eval_every == 0 || last) {
+      const ApeValidation v =
+          Validate(*network, validation, val_sampler, config, diameter_m, runtime.device, step);
+      summary.last = v;
+      learn::MetricsEntry entry;
+      entry.step = step;
+      entry.epoch = epoch;
+      entry.learning_rate = learning_rate;
+      entry.time_s = train_time();
+      const json metrics = ValidationMetrics(v);
+      for (const auto& item : metrics.items())
+        entry.values[item.key()] = item.value().get<double>();
+      log.Append(entry);
+      GRASPOSE_LOG(kInfo) << "train: step " << step << ": val loss " << Fixed(v.loss, 4)
+                          << ", box IoU " << Fixed(v.detector_iou, 3) << ", position "
+                          << Fixed(v.position_error_cm, 2) << " cm, rotation "
+                          << Fixed(v.rotation_error_deg, 2) << " deg, 5cm/5deg "
+                          << Fixed(100.0 * v.rate_5cm5deg, 1) << "%";
+      if (early_stopping.Update(v.loss, step)) {
+        learn::CheckpointManifest manifest =
+            MakeManifest(config, object, diameter_m, fingerprint, step, step / batches_per_epoch);
+        manifest.metrics.update(metrics);
+        learn::SaveCheckpoint(model_dir, *network, nullptr, manifest);
+        summary.best = v;
+      }
+      if (early_stopping.ShouldStop() && !last) {
+        summary.stop_reason = "early_stopping";
+        GRASPOSE_LOG(kInfo) << "train: stopping early at step " << step << ": the validation "
+                            << "loss has not improved for " << config.early_stopping.patience
+                            << " evaluations (best at step " << early_stopping.best_step() << ")";
+        stop = true;
+      }
+    }
+    if (!stop && core::InterruptRequested()) {
+      summary.stop_reason = "interrupted";
+      stop = true;
+    }
+    if (step % config.checkpoint_every == 0 || last || stop) save_checkpoint(step, train_time());
+    if (stop) break;
+  }
+  bar.Finish();
+
+  summary.steps = step;
+  summary.steps_this_run = step - first_step;
+  summary.elapsed_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double run_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
+  summary.steps_per_s = run_s > 0.0 ? summary.steps_this_run / run_s : 0.0;
+  const std::vector<learn::MetricsEntry>& entries = log.entries();
+  try {
+    learn::TrainingCurveOptions curve;
+    curve.log_scale = true;
+    curve.title = "APE training: " + object.name;
+    learn::WriteTrainingCurvePng(entries, out_dir / kApeCurveFile,
+                                 {"loss", "val_loss", "loss_rotation", "loss_depth"}, curve);
+  } catch (const std::invalid_argument& error) {
+    GRASPOSE_LOG(kWarning) << "train: no training curve: " << error.what();
+  }
+  io::WriteJsonFile(out_dir / kApeSummaryFile, ToJson(summary));
+  return summary;
+}
+
+}  // namespace graspose::rigid

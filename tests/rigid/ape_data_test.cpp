@@ -1,0 +1,1025 @@
+// Training data of the APE pose network (ape_data.h): crop geometry, normalised depth, rotation
+// frames, the labelled images of a BOP split, and the sampler's targets.
+#include "graspose/rigid/ape_data.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <functional>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "graspose/core/random.h"
+#include "graspose/geometry/rotation.h"
+#include "graspose/io/bop_dataset.h"
+#include "graspose/io/image_io.h"
+#include "support/camera_fixtures.h"
+#include "support/error_messages.h"
+#include "support/geometry_matchers.h"
+#include "support/temp_dir.h"
+
+namespace graspose::rigid {
+namespace {
+
+namespace fs = std::filesystem;
+using graspose::testing::IsNearRotation;
+using graspose::testing::MessageOf;
+using graspose::testing::TempDir;
+using ::testing::AllOf;
+using ::testing::HasSubstr;
+
+// ---------------------------------------------------------------------------------------------
+// Tolerances
+
+// Pure affine pixel maps of values below 10^3 px: a few ulps.
+constexpr double kPixelMapTolerance_px = 1e-9;
+// Rotations built from unit vectors and matrix products: a few ulps of 1.
+constexpr double kRotationTolerance_rad = 1e-12;
+// ViewingRayRotation's ray goes through Undistort, which iterates to 1e-12 in normalised
+// coordinates (~1e-9 px at f = 300 px).
+constexpr double kUndistortTolerance_px = 1e-6;
+// Bilinear enlarging of a float image spreads an impulse into a tent that is symmetric about
+// the mapped position up to float weights (~1e-7 relative).
+constexpr double kCentroidTolerance_px = 1e-4;
+
+// The camera of the synthetic dataset: small images keep blending and cropping fast.
+camera::Intrinsics TestIntrinsics() {
+  return graspose::testing::SquarePixels(320, 240, 300.0, 161.5, 118.25);
+}
+
+// The object: a 60 x 40 x 50 mm box around its centre (BOP models' origin).
+geometry::Box3 ObjectBox() {
+  return geometry::Box3::FromDimensions(0.06, 0.04, 0.05, geometry::BoxOrigin::kCentre);
+}
+
+geometry::RigidTransform ObjectPose(const Eigen::Vector3d& omega, const Eigen::Vector3d& p_CO) {
+  return geometry::RigidTransform(geometry::ExpSO3(omega), p_CO);
+}
+
+// The object's box projected by a distortion-free `K`, bounded and clipped (computed here
+// without PinholeCamera).
+geometry::Box2 ExpectedProjectedBox(const camera::Intrinsics& K,
+                                    const geometry::RigidTransform& X_CO) {
+  const Eigen::Matrix<double, 3, 8> corners = ObjectBox().Corners();
+  Eigen::Matrix2Xd pixels(2, 8);
+  for (int i = 0; i < 8; ++i) {
+    const Eigen::Vector3d p = X_CO * Eigen::Vector3d(corners.col(i));
+    pixels.col(i) = Eigen::Vector2d(K.fx * p.x() / p.z() + K.cx, K.fy * p.y() / p.z() + K.cy);
+  }
+  return geometry::Box2::Bound(pixels).Clip(K.width_px, K.height_px);
+}
+
+// A grey table with the object's projected box filled with a seeded texture.
+cv::Mat SyntheticImage(const camera::Intrinsics& K, const geometry::Box2& box, uint64_t seed) {
+  cv::Mat image(K.height_px, K.width_px, CV_8UC3, cv::Scalar(90, 120, 100));
+  core::Rng rng(seed);
+  for (int r = static_cast<int>(box.y_min); r < static_cast<int>(std::ceil(box.y_max)); ++r) {
+    for (int c = static_cast<int>(box.x_min); c < static_cast<int>(std::ceil(box.x_max)); ++c) {
+      cv::Vec3b& pixel = image.at<cv::Vec3b>(r, c);
+      for (int k = 0; k < 3; ++k) pixel[k] = static_cast<uint8_t>(rng.UniformInt(30, 250));
+    }
+  }
+  return image;
+}
+
+// 50 seeded points in [-50, 150]^2 px (inside and outside the windows below).
+std::vector<Eigen::Vector2d> SamplePoints(uint64_t seed) {
+  core::Rng rng(seed);
+  std::vector<Eigen::Vector2d> points;
+  for (int i = 0; i < 50; ++i) points.emplace_back(rng.Uniform(-50, 150), rng.Uniform(-50, 150));
+  return points;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Crop geometry
+
+TEST(CropWindow, ImageToCropAndBackRoundTrip) {
+  const std::vector<CropWindow> windows = {
+      {Eigen::Vector2d(40.0, 30.0), 32.0},
+      {Eigen::Vector2d(-3.25, 100.5), 7.5},
+      {Eigen::Vector2d(120.7, 60.1), 211.3},
+  };
+  for (const CropWindow& window : windows) {
+    for (const int size : {1, 32, 64, 255}) {
+      for (const Eigen::Vector2d& point : SamplePoints(3)) {
+        const Eigen::Vector2d crop = window.ImageToCrop(point, size);
+        EXPECT_LT((window.CropToImage(crop, size) - point).norm(), kPixelMapTolerance_px);
+        EXPECT_LT((window.ImageToCrop(window.CropToImage(point, size), size) - point).norm(),
+                  kPixelMapTolerance_px);
+      }
+    }
+  }
+}
+
+TEST(CropWindow, PixelsAreAreas) {
+  // The window covering image pixels 10..41 x 20..51: its left edge is at 9.5 (pixel 10
+  // covers [9.5, 10.5)), so its centre is (25.5, 35.5) and its side 32.
+  const CropWindow window{Eigen::Vector2d(25.5, 35.5), 32.0};
+  const Eigen::Vector2d half = Eigen::Vector2d::Constant(16.0);
+  for (const int size : {32, 64, 16}) {
+    // The window's left/top edge is the left/top edge of crop pixel 0: -0.5.
+    EXPECT_LT(
+        (window.ImageToCrop(window.centre_px - half, size) - Eigen::Vector2d(-0.5, -0.5)).norm(),
+        kPixelMapTolerance_px);
+    // The right/bottom edge is the far edge of the last crop pixel.
+    EXPECT_LT(
+        (window.ImageToCrop(window.centre_px + half, size) - Eigen::Vector2d::Constant(size - 0.5))
+            .norm(),
+        kPixelMapTolerance_px);
+    // The centre is the crop's centre.
+    EXPECT_LT(
+        (window.ImageToCrop(window.centre_px, size) - Eigen::Vector2d::Constant(0.5 * size - 0.5))
+            .norm(),
+        kPixelMapTolerance_px);
+  }
+  // At scale 1 the image pixel of column 10 (whose left edge is 9.5 = 25.5 - 16) is crop pixel 0.
+  EXPECT_LT((window.ImageToCrop(Eigen::Vector2d(10.0, 20.0), 32) - Eigen::Vector2d(0, 0)).norm(),
+            kPixelMapTolerance_px);
+  // At scale 2 an image pixel covers crop pixels 0 and 1; its centre is their shared edge.
+  EXPECT_LT(
+      (window.ImageToCrop(Eigen::Vector2d(10.0, 20.0), 64) - Eigen::Vector2d(0.5, 0.5)).norm(),
+      kPixelMapTolerance_px);
+}
+
+TEST(CropAroundBox, CentresAWindowOfContextTimesTheLongerSide) {
+  const geometry::Box2 box{10.0, 20.0, 50.0, 30.0};  // 40 x 10 px.
+  const CropWindow window = CropAroundBox(box, 1.5);
+  EXPECT_DOUBLE_EQ(window.side_px, 60.0);
+  EXPECT_DOUBLE_EQ(window.centre_px.x(), 30.0);
+  EXPECT_DOUBLE_EQ(window.centre_px.y(), 25.0);
+  EXPECT_THAT(MessageOf<std::invalid_argument>([] {
+                CropAroundBox(geometry::Box2{5.0, 5.0, 5.0, 9.0}, 1.3);
+              }),
+              HasSubstr("empty"));
+  EXPECT_THAT(MessageOf<std::invalid_argument>([&box] { CropAroundBox(box, 0.0); }),
+              HasSubstr("context (0)"));
+}
+
+TEST(RoundToPixels, MovesTheCentreByAtMostHalfAPixelAndGivesAWholeSide) {
+  core::Rng rng(11);
+  std::vector<CropWindow> windows = {{Eigen::Vector2d(0.0, 0.0), 0.3},
+                                     {Eigen::Vector2d(10.5, -4.5), 9.5},
+                                     {Eigen::Vector2d(10.25, 7.75), 10.0},
+                                     {Eigen::Vector2d(-20.5, 33.5), 1.0}};
+  for (int i = 0; i < 200; ++i) {
+    windows.push_back(
+        {Eigen::Vector2d(rng.Uniform(-100, 400), rng.Uniform(-100, 400)), rng.Uniform(0.2, 300.0)});
+  }
+  for (const CropWindow& window : windows) {
+    const CropWindow rounded = RoundToPixels(window);
+    SCOPED_TRACE(::testing::Message()
+                 << "centre " << window.centre_px.transpose() << " side " << window.side_px);
+    EXPECT_GE(rounded.side_px, 1.0);
+    EXPECT_EQ(rounded.side_px, std::round(rounded.side_px));
+    EXPECT_LE(std::abs(rounded.side_px - window.side_px), std::max(0.5, 1.0 - window.side_px));
+    EXPECT_LE(std::abs(rounded.centre_px.x() - window.centre_px.x()), 0.5 + 1e-12);
+    EXPECT_LE(std::abs(rounded.centre_px.y() - window.centre_px.y()), 0.5 + 1e-12);
+    // The left and top edges lie on pixel boundaries (x = k - 0.5).
+    const Eigen::Vector2d edge =
+        rounded.centre_px - Eigen::Vector2d::Constant(0.5 * rounded.side_px + 0.5);
+    EXPECT_EQ(edge.x(), std::round(edge.x()));
+    EXPECT_EQ(edge.y(), std::round(edge.y()));
+    // Rounding a rounded window changes nothing.
+    const CropWindow again = RoundToPixels(rounded);
+    EXPECT_EQ(again.side_px, rounded.side_px);
+    EXPECT_EQ(again.centre_px, rounded.centre_px);
+  }
+}
+
+// Where the brightest pixel of a single-channel view of `crop` is.
+cv::Point Brightest(const cv::Mat& crop) {
+  cv::Mat grey;
+  cv::extractChannel(crop, grey, 0);
+  cv::Point location;
+  cv::minMaxLoc(grey, nullptr, nullptr, nullptr, &location);
+  return location;
+}
+
+TEST(CropImage, PutsAMarkedPixelWhereImageToCropSays) {
+  const CropWindow window = RoundToPixels({Eigen::Vector2d(40.3, 30.8), 32.4});
+  ASSERT_EQ(window.side_px, 32.0);
+  // Scale 1: one pixel.
+  {
+    cv::Mat image(80, 100, CV_8UC3, cv::Scalar::all(0));
+    const Eigen::Vector2d marked(37.0, 22.0);
+    image.at<cv::Vec3b>(22, 37) = cv::Vec3b(200, 100, 50);
+    const cv::Mat crop = CropImage(image, window, 32);
+    ASSERT_EQ(crop.size(), cv::Size(32, 32));
+    ASSERT_EQ(crop.type(), CV_8UC3);
+    const Eigen::Vector2d expected = window.ImageToCrop(marked, 32);
+    EXPECT_EQ(Brightest(crop), cv::Point(static_cast<int>(std::lround(expected.x())),
+                                         static_cast<int>(std::lround(expected.y()))));
+    // Exactly on a pixel centre, and the only lit pixel, unchanged.
+    EXPECT_NEAR(expected.x(), std::round(expected.x()), kPixelMapTolerance_px);
+    EXPECT_NEAR(expected.y(), std::round(expected.y()), kPixelMapTolerance_px);
+    EXPECT_EQ(cv::countNonZero(crop.reshape(1)), 3);
+    EXPECT_EQ(crop.at<cv::Vec3b>(Brightest(crop)), cv::Vec3b(200, 100, 50));
+  }
+  // Scale 0.5 (a 64 px window into 32 px, area averaging): a 2 x 2 square aligned with the
+  // averaging blocks lands whole on one crop pixel.
+  {
+    const CropWindow big = RoundToPixels({Eigen::Vector2d(40.3, 30.8), 64.0});
+    const Eigen::Vector2d first = big.centre_px - Eigen::Vector2d::Constant(31.5);  // Column 0.
+    const int x = static_cast<int>(std::lround(first.x())) + 10;
+    const int y = static_cast<int>(std::lround(first.y())) + 6;
+    cv::Mat image(80, 100, CV_8UC3, cv::Scalar::all(0));
+    image(cv::Rect(x, y, 2, 2)).setTo(cv::Scalar(240, 120, 60));
+    const cv::Mat crop = CropImage(image, big, 32);
+    const Eigen::Vector2d expected = big.ImageToCrop(Eigen::Vector2d(x + 0.5, y + 0.5), 32);
+    EXPECT_NEAR(expected.x(), 5.0, kPixelMapTolerance_px);
+    EXPECT_NEAR(expected.y(), 3.0, kPixelMapTolerance_px);
+    EXPECT_EQ(crop.at<cv::Vec3b>(3, 5), cv::Vec3b(240, 120, 60));
+    EXPECT_EQ(cv::countNonZero(crop.reshape(1)), 3);
+  }
+  // Scale 2 (bilinear, float image): the impulse's tent is centred on the mapped point.
+  {
+    const CropWindow small = RoundToPixels({Eigen::Vector2d(40.3, 30.8), 16.0});
+    cv::Mat image(80, 100, CV_32FC1, cv::Scalar::all(0));
+    const Eigen::Vector2d marked(38.0, 27.0);
+    image.at<float>(27, 38) = 1.0f;
+    const cv::Mat crop = CropImage(image, small, 32);
+    const cv::Moments m = cv::moments(crop);
+    const Eigen::Vector2d expected = small.ImageToCrop(marked, 32);
+    EXPECT_NEAR(m.m10 / m.m00, expected.x(), kCentroidTolerance_px);
+    EXPECT_NEAR(m.m01 / m.m00, expected.y(), kCentroidTolerance_px);
+  }
+}
+
+TEST(ResizeRegion, PadsWithBlackOutsideTheImage) {
+  cv::Mat image(10, 20, CV_8UC1);
+  for (int r = 0; r < image.rows; ++r) {
+    for (int c = 0; c < image.cols; ++c)
+      image.at<uint8_t>(r, c) = static_cast<uint8_t>(1 + r * 20 + c);
+  }
+  const cv::Rect region(-5, -3, 30, 16);
+  const cv::Mat same = ResizeRegion(image, region, region.size(), false);
+  ASSERT_EQ(same.size(), region.size());
+  for (int r = 0; r < same.rows; ++r) {
+    for (int c = 0; c < same.cols; ++c) {
+      const int ir = r + region.y, ic = c + region.x;
+      const bool inside = ir >= 0 && ir < image.rows && ic >= 0 && ic < image.cols;
+      EXPECT_EQ(same.at<uint8_t>(r, c), inside ? image.at<uint8_t>(ir, ic) : 0)
+          << "row " << r << " column " << c;
+    }
+  }
+  // Entirely outside: black, of the image's type.
+  const cv::Mat outside = ResizeRegion(cv::Mat(10, 20, CV_8UC3, cv::Scalar::all(255)),
+                                       cv::Rect(25, 2, 8, 8), cv::Size(4, 4), false);
+  EXPECT_EQ(outside.type(), CV_8UC3);
+  EXPECT_EQ(cv::countNonZero(outside.reshape(1)), 0);
+  // Nearest-neighbour halving keeps only pixel values that exist (a mask stays binary).
+  cv::Mat mask(10, 20, CV_8UC1, cv::Scalar(0));
+  mask(cv::Rect(3, 3, 5, 4)).setTo(255);
+  const cv::Mat halved = ResizeRegion(mask, cv::Rect(-4, -2, 24, 12), cv::Size(12, 6), true);
+  for (int r = 0; r < halved.rows; ++r) {
+    for (int c = 0; c < halved.cols; ++c) {
+      const uint8_t v = halved.at<uint8_t>(r, c);
+      EXPECT_TRUE(v == 0 || v == 255) << int{v};
+    }
+  }
+  EXPECT_GT(cv::countNonZero(halved), 0);
+  EXPECT_THROW(ResizeRegion(cv::Mat(), cv::Rect(0, 0, 4, 4), cv::Size(2, 2), false),
+               std::invalid_argument);
+  EXPECT_THROW(ResizeRegion(image, cv::Rect(0, 0, 0, 4), cv::Size(2, 2), false),
+               std::invalid_argument);
+}
+
+TEST(ImageToRegion, IsTheInverseOfRegionToImageAndMapsEdgesToEdges) {
+  const cv::Rect region(13, -7, 50, 30);
+  const cv::Size size(20, 24);
+  for (const Eigen::Vector2d& point : SamplePoints(5)) {
+    EXPECT_LT((RegionToImage(ImageToRegion(point, region, size), region, size) - point).norm(),
+              kPixelMapTolerance_px);
+    EXPECT_LT((ImageToRegion(RegionToImage(point, region, size), region, size) - point).norm(),
+              kPixelMapTolerance_px);
+  }
+  // The region's top-left edge (pixel (13, -7)'s corner) and bottom-right edge.
+  EXPECT_LT((ImageToRegion(Eigen::Vector2d(12.5, -7.5), region, size) - Eigen::Vector2d(-0.5, -0.5))
+                .norm(),
+            kPixelMapTolerance_px);
+  EXPECT_LT((ImageToRegion(Eigen::Vector2d(62.5, 22.5), region, size) - Eigen::Vector2d(19.5, 23.5))
+                .norm(),
+            kPixelMapTolerance_px);
+  // A square region maps like the CropWindow of the same pixels.
+  const cv::Rect square(4, 9, 32, 32);
+  const CropWindow window{Eigen::Vector2d(4 - 0.5 + 16, 9 - 0.5 + 16), 32.0};
+  for (const Eigen::Vector2d& point : SamplePoints(6)) {
+    EXPECT_LT(
+        (ImageToRegion(point, square, cv::Size(64, 64)) - window.ImageToCrop(point, 64)).norm(),
+        kPixelMapTolerance_px);
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Depth
+
+TEST(NormalisedDepth, DepthFromNormalisedIsItsInverse) {
+  camera::Intrinsics K = TestIntrinsics();
+  K.fy = 330.0;  // f = sqrt(fx fy) must be used, not fx.
+  const CropWindow window{Eigen::Vector2d(100.0, 80.0), 57.0};
+  for (const double tz : {0.1, 0.5, 2.0}) {
+    const double normalised = NormalisedDepth(tz, window, K, 0.09);
+    EXPECT_NEAR(normalised, tz * 57.0 / std::sqrt(300.0 * 330.0) / 0.09, 1e-12);
+    EXPECT_NEAR(DepthFromNormalised(normalised, window, K, 0.09), tz, 1e-12);
+  }
+}
+
+TEST(NormalisedDepth, IsTheSameForACameraWithTwiceTheFocalLength) {
+  const camera::Intrinsics K1 = TestIntrinsics();
+  camera::Intrinsics K2 = K1;
+  K2.width_px *= 2;
+  K2.height_px *= 2;
+  K2.fx *= 2;
+  K2.fy *= 2;
+  K2.cx = (K1.cx + 0.5) * 2 - 0.5;
+  K2.cy = (K1.cy + 0.5) * 2 - 0.5;
+  const double diameter = ObjectBox().Diameter();
+  for (const Eigen::Vector3d& p_CO :
+       {Eigen::Vector3d(0.0, 0.0, 0.4), Eigen::Vector3d(0.08, -0.05, 0.6),
+        Eigen::Vector3d(-0.1, 0.07, 1.1)}) {
+    const geometry::RigidTransform X_CO = ObjectPose(Eigen::Vector3d(0.4, -0.2, 0.9), p_CO);
+    const CropWindow window1 = CropAroundBox(ExpectedProjectedBox(K1, X_CO), 1.3);
+    const CropWindow window2 = CropAroundBox(ExpectedProjectedBox(K2, X_CO), 1.3);
+    EXPECT_NEAR(window2.side_px, 2.0 * window1.side_px, 1e-9);
+    const double n1 = NormalisedDepth(p_CO.z(), window1, K1, diameter);
+    const double n2 = NormalisedDepth(p_CO.z(), window2, K2, diameter);
+    EXPECT_NEAR(n2, n1, 1e-12 * n1);
+    // And the depth recovered with the other camera's window is the true depth.
+    EXPECT_NEAR(DepthFromNormalised(n1, window2, K2, diameter), p_CO.z(), 1e-12);
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Rotation frames
+
+std::vector<Eigen::Vector2d> ImagePixels() {
+  return {{0.0, 0.0},      {319.0, 0.0},  {0.0, 239.0}, {319.0, 239.0},
+          {161.5, 118.25}, {200.0, 40.0}, {12.3, 150.7}};
+}
+
+TEST(ViewingRayRotation, MapsZOntoTheRayThroughThePixel) {
+  camera::Intrinsics distorted = TestIntrinsics();
+  distorted.distortion.k1 = -0.2;
+  distorted.distortion.p1 = 0.001;
+  for (const camera::Intrinsics& K : {TestIntrinsics(), distorted}) {
+    const camera::PinholeCamera camera(K);
+    for (const Eigen::Vector2d& pixel : ImagePixels()) {
+      const Eigen::Matrix3d R_CV = ViewingRayRotation(camera, pixel);
+      EXPECT_LT(geometry::RotationDeviation(R_CV), 1e-12);
+      const Eigen::Vector3d z_V = R_CV.col(2);
+      // The ray through the pixel, and the pixel it projects back to.
+      const std::optional<Eigen::Vector2d> seen = camera.Project(z_V);
+      ASSERT_TRUE(seen.has_value());
+      EXPECT_LT((*seen - pixel).norm(), kUndistortTolerance_px) << pixel.transpose();
+      EXPECT_NEAR(z_V.norm(), 1.0, 1e-12);
+      // Smallest rotation: its axis is z x ray, which it leaves where it is.
+      const Eigen::Vector3d axis = Eigen::Vector3d::UnitZ().cross(z_V);
+      EXPECT_LT((R_CV * axis - axis).norm(), 1e-12);
+      EXPECT_NEAR(geometry::GeodesicAngle(R_CV, Eigen::Matrix3d::Identity()),
+                  std::acos(std::clamp(z_V.z(), -1.0, 1.0)), 1e-9);
+    }
+  }
+  // At the principal point (distortion-free or not) the ray is the optical axis.
+  const camera::PinholeCamera camera(distorted);
+  EXPECT_THAT(ViewingRayRotation(camera, Eigen::Vector2d(161.5, 118.25)),
+              IsNearRotation(Eigen::Matrix3d::Identity(), kRotationTolerance_rad));
+}
+
+TEST(RotationTarget, RotationFromTargetIsItsInverseInBothFrames) {
+  const camera::PinholeCamera camera(TestIntrinsics());
+  core::Rng rng(21);
+  for (int i = 0; i < 20; ++i) {
+    const Eigen::Matrix3d R_CO = geometry::ExpSO3(
+        Eigen::Vector3d(rng.Uniform(-2, 2), rng.Uniform(-2, 2), rng.Uniform(-2, 2)));
+    const Eigen::Vector2d centre(rng.Uniform(0, 320), rng.Uniform(0, 240));
+    for (const RotationFrame frame : {RotationFrame::kCamera, RotationFrame::kViewingRay}) {
+      const Eigen::Matrix3d target = RotationTarget(frame, R_CO, camera, centre);
+      EXPECT_THAT(RotationFromTarget(frame, target, camera, centre),
+                  IsNearRotation(R_CO, kRotationTolerance_rad));
+    }
+    EXPECT_EQ(RotationTarget(RotationFrame::kCamera, R_CO, camera, centre), R_CO);
+    EXPECT_THAT(RotationTarget(RotationFrame::kViewingRay, R_CO, camera, centre),
+                IsNearRotation(ViewingRayRotation(camera, centre).transpose() * R_CO,
+                               kRotationTolerance_rad));
+  }
+}
+
+TEST(RotationTarget, ViewingRayTargetIsUnchangedForAnObjectTurningWithItsRay) {
+  const camera::PinholeCamera camera(TestIntrinsics());
+  const Eigen::Matrix3d R_CO = geometry::ExpSO3(Eigen::Vector3d(0.7, -0.3, 1.1));
+  const Eigen::Vector2d centre(161.5, 118.25);
+  for (const Eigen::Vector2d& moved : ImagePixels()) {
+    // The object moves to where `moved` sees it and turns with the ray: R_CO' = R_CV' R_CV^T
+    // R_CO. It then looks in its crop as it did before.
+    const Eigen::Matrix3d R_CO_moved =
+        ViewingRayRotation(camera, moved) * ViewingRayRotation(camera, centre).transpose() * R_CO;
+    EXPECT_THAT(RotationTarget(RotationFrame::kViewingRay, R_CO_moved, camera, moved),
+                IsNearRotation(RotationTarget(RotationFrame::kViewingRay, R_CO, camera, centre),
+                               kRotationTolerance_rad));
+    // In the camera frame the target does change (except at the principal point).
+    if ((moved - centre).norm() > 10.0) {
+      EXPECT_GT(geometry::GeodesicAngle(
+                    RotationTarget(RotationFrame::kCamera, R_CO_moved, camera, moved), R_CO),
+                0.05);
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Labelled images
+
+constexpr int kObjId = 3;
+constexpr int kOtherObjId = 8;
+
+io::BopGtInfo InfoWithVisibleBox(const io::BopBoxPx& box) {
+  io::BopGtInfo info;
+  info.bbox_obj = info.bbox_visib = box;
+  const bool visible = box.width > 0 && box.height > 0;
+  info.px_count_all = info.px_count_valid = info.px_count_visib =
+      visible ? box.width * box.height : 0;
+  info.visib_fract = visible ? 1.0 : 0.0;
+  return info;
+}
+
+io::BopImageEntry Entry(const std::vector<io::BopGtEntry>& gt) {
+  io::BopImageEntry entry;
+  entry.camera = io::BopCameraEntry::FromIntrinsics(TestIntrinsics());
+  entry.gt = gt;
+  return entry;
+}
+
+struct TestSplit {
+  geometry::RigidTransform X_CO_a =
+      ObjectPose(Eigen::Vector3d(0.1, 0.2, 0.3), Eigen::Vector3d(0.02, -0.01, 0.5));
+  geometry::RigidTransform X_CO_b =
+      ObjectPose(Eigen::Vector3d(-0.4, 0.1, 1.3), Eigen::Vector3d(-0.05, 0.03, 0.6));
+  // Partly outside the image (to the left): its projected box is clipped.
+  geometry::RigidTransform X_CO_c =
+      ObjectPose(Eigen::Vector3d(0.0, 0.5, 0.0), Eigen::Vector3d(-0.27, 0.0, 0.5));
+  geometry::RigidTransform X_CO_other =
+      ObjectPose(Eigen::Vector3d(0.0, 0.0, 0.0), Eigen::Vector3d(0.1, 0.1, 0.7));
+};
+
+// Scene 1 (with scene_gt_info.json):
+//   image 0: the other object (gt 0) and ours (gt 1), mask_visib and mask of gt 1 -> kept
+//   image 1: ours twice -> skipped
+//   image 2: ours once but no colour image -> skipped
+//   image 3: the other object only -> skipped
+//   image 4: ours, mask/ only -> kept
+//   image 6: ours, not visible (bbox_visib -1) -> skipped
+// Scene 2 (no scene_gt_info.json: projected boxes): images 0 (inside) and 5 (clipped) -> kept.
+void WriteTestSplit(const fs::path& split, const TestSplit& poses) {
+  const cv::Mat image = SyntheticImage(TestIntrinsics(), {100, 80, 160, 140}, 1);
+  const cv::Mat mask(240, 320, CV_8UC1, cv::Scalar(255));
+  {
+    io::BopSceneWriter writer = io::BopSceneWriter::Create(io::BopSceneDir(split, 1));
+    const io::BopGtEntry ours{kObjId, poses.X_CO_a};
+    const io::BopGtEntry other{kOtherObjId, poses.X_CO_other};
+    const io::BopGtInfo info = InfoWithVisibleBox({40, 30, 50, 60});
+    const io::BopGtInfo info_other = InfoWithVisibleBox({200, 150, 20, 20});
+    auto add = [&](int image_id, const std::vector<io::BopGtEntry>& gt,
+                   const std::vector<io::BopGtInfo>& infos, bool rgb) {
+      io::BopImageEntry entry = Entry(gt);
+      entry.gt_info = infos;
+      if (rgb) io::WriteImage(writer.RgbPath(image_id), image);
+      writer.AddImage(image_id, entry);
+    };
+    add(0, {other, ours}, {info_other, info}, true);
+    io::WriteMask(writer.MaskVisibPath(0, 1), mask);
+    io::WriteMask(writer.MaskPath(0, 1), mask);
+    io::WriteMask(writer.MaskVisibPath(0, 0), mask);  // The other object's: never used.
+    add(1, {ours, ours}, {info, info}, true);
+    add(2, {ours}, {info}, false);
+    add(3, {other}, {info_other}, true);
+    add(4, {ours}, {InfoWithVisibleBox({10, 20, 30, 40})}, true);
+    io::WriteMask(writer.MaskPath(4, 0), mask);
+    add(6, {ours}, {InfoWithVisibleBox({-1, -1, -1, -1})}, true);
+    writer.Flush();
+  }
+  {
+    io::BopSceneWriter writer = io::BopSceneWriter::Create(io::BopSceneDir(split, 2));
+    io::WriteImage(writer.RgbPath(0), image);
+    writer.AddImage(0, Entry({{kObjId, poses.X_CO_b}}));
+    io::WriteImage(writer.RgbPath(5, ".jpg"), image);
+    writer.AddImage(5, Entry({{kObjId, poses.X_CO_c}}));
+    writer.Flush();
+  }
+}
+
+void ExpectBox(const geometry::Box2& actual, const geometry::Box2& expected, double tolerance) {
+  EXPECT_NEAR(actual.x_min, expected.x_min, tolerance);
+  EXPECT_NEAR(actual.y_min, expected.y_min, tolerance);
+  EXPECT_NEAR(actual.x_max, expected.x_max, tolerance);
+  EXPECT_NEAR(actual.y_max, expected.y_max, tolerance);
+}
+
+TEST(ListApeImages, KeepsImagesWithOneVisibleInstanceAndAColourImage) {
+  const TempDir dir;
+  const fs::path split = dir / "train";
+  const TestSplit poses;
+  WriteTestSplit(split, poses);
+  const std::vector<ApeImageRecord> records =
+      ListApeImages({split}, kObjId, ObjectBox(), MaskSource::kAuto);
+  ASSERT_EQ(records.size(), 4u);
+  const std::vector<std::pair<int, int>> expected_ids = {{1, 0}, {1, 4}, {2, 0}, {2, 5}};
+  for (size_t i = 0; i < records.size(); ++i) {
+    EXPECT_EQ(records[i].scene_id, expected_ids[i].first) << i;
+    EXPECT_EQ(records[i].image_id, expected_ids[i].second) << i;
+    EXPECT_EQ(records[i].intrinsics.width_px, 320);
+    EXPECT_EQ(records[i].intrinsics.height_px, 240);
+    EXPECT_DOUBLE_EQ(records[i].intrinsics.fx, 300.0);
+    EXPECT_DOUBLE_EQ(records[i].intrinsics.cy, 118.25);
+  }
+  const fs::path scene1 = io::BopSceneDir(split, 1);
+  const fs::path scene2 = io::BopSceneDir(split, 2);
+  EXPECT_EQ(records[0].rgb_path, io::BopRgbPath(scene1, 0));
+  EXPECT_EQ(records[3].rgb_path, io::BopRgbPath(scene2, 5, ".jpg"));
+  // Masks of our instance (gt 1 in image 0): mask_visib first, else mask/.
+  EXPECT_EQ(records[0].mask_path, io::BopMaskVisibPath(scene1, 0, 1));
+  EXPECT_EQ(records[1].mask_path, io::BopMaskPath(scene1, 4, 0));
+  EXPECT_FALSE(records[2].mask_path.has_value());
+  // Poses (through BOP's millimetre text).
+  EXPECT_THAT(records[0].X_CO, graspose::testing::IsNearTransform(poses.X_CO_a, 1e-12, 1e-12));
+  EXPECT_THAT(records[3].X_CO, graspose::testing::IsNearTransform(poses.X_CO_c, 1e-12, 1e-12));
+  // Boxes of scene_gt_info.json: (x, y, x + w, y + h) of our instance, not the other one's.
+  ExpectBox(records[0].box, {40, 30, 90, 90}, 0.0);
+  ExpectBox(records[1].box, {10, 20, 40, 60}, 0.0);
+  // Without scene_gt_info.json: the projected 3D box, clipped to the image. The poses went
+  // through BOP's text, so allow for its rounding (~1e-12 m at 0.5 m: ~1e-9 px).
+  const camera::Intrinsics K = TestIntrinsics();
+  ExpectBox(records[2].box, ExpectedProjectedBox(K, poses.X_CO_b), 1e-6);
+  ExpectBox(records[3].box, ExpectedProjectedBox(K, poses.X_CO_c), 1e-6);
+  EXPECT_EQ(records[3].box.x_min, 0.0);  // Clipped.
+  EXPECT_GT(records[3].box.x_max, 1.0);
+}
+
+TEST(ListApeImages, MaskSourceChoosesTheMaskFiles) {
+  const TempDir dir;
+  const fs::path split = dir / "train";
+  WriteTestSplit(split, TestSplit{});
+  const auto box = ListApeImages({split}, kObjId, ObjectBox(), MaskSource::kBox);
+  ASSERT_EQ(box.size(), 4u);
+  for (const ApeImageRecord& record : box) EXPECT_FALSE(record.mask_path.has_value());
+  const auto mask = ListApeImages({split}, kObjId, ObjectBox(), MaskSource::kMask);
+  ASSERT_EQ(mask.size(), 4u);
+  EXPECT_EQ(mask[0].mask_path, io::BopMaskPath(io::BopSceneDir(split, 1), 0, 1));
+  const auto visib = ListApeImages({split}, kObjId, ObjectBox(), MaskSource::kMaskVisib);
+  ASSERT_EQ(visib.size(), 4u);
+  EXPECT_EQ(visib[0].mask_path, io::BopMaskVisibPath(io::BopSceneDir(split, 1), 0, 1));
+  EXPECT_FALSE(visib[1].mask_path.has_value());
+}
+
+TEST(ListApeImages, ReadsSplitsInOrderAndRejectsBadSplits) {
+  const TempDir dir;
+  WriteTestSplit(dir / "a", TestSplit{});
+  WriteTestSplit(dir / "b", TestSplit{});
+  const auto records =
+      ListApeImages({dir / "b", dir / "a"}, kObjId, ObjectBox(), MaskSource::kAuto);
+  ASSERT_EQ(records.size(), 8u);
+  EXPECT_EQ(records[0].rgb_path, io::BopRgbPath(io::BopSceneDir(dir / "b", 1), 0));
+  EXPECT_EQ(records[4].rgb_path, io::BopRgbPath(io::BopSceneDir(dir / "a", 1), 0));
+  EXPECT_TRUE(ListApeImages({dir / "a"}, 77, ObjectBox(), MaskSource::kAuto).empty());
+  EXPECT_THAT(MessageOf<std::invalid_argument>([&dir] {
+                ListApeImages({dir / "missing"}, kObjId, ObjectBox(), MaskSource::kAuto);
+              }),
+              AllOf(HasSubstr("missing"), HasSubstr("not a folder")));
+  fs::create_directories(dir / "empty");
+  EXPECT_THAT(MessageOf<std::invalid_argument>([&dir] {
+                ListApeImages({dir / "empty"}, kObjId, ObjectBox(), MaskSource::kAuto);
+              }),
+              AllOf(HasSubstr("empty"), HasSubstr("no BOP scenes")));
+}
+
+ApeImageRecord Record(int scene_id, int image_id, const std::string& folder = "split") {
+  ApeImageRecord record;
+  record.scene_id = scene_id;
+  record.image_id = image_id;
+  record.rgb_path =
+      fs::path(folder) / io::BopIdString(scene_id) / "rgb" / (io::BopIdString(image_id) + ".png");
+  record.intrinsics = TestIntrinsics();
+  record.X_CO = ObjectPose(Eigen::Vector3d(0.1 * image_id, 0.2, 0.3),
+                           Eigen::Vector3d(0.01 * scene_id, 0.0, 0.5));
+  record.box = {10.0 + image_id, 20.0, 60.0, 70.0 + scene_id};
+  return record;
+}
+
+std::vector<std::pair<int, int>> Ids(const std::vector<ApeImageRecord>& records) {
+  std::vector<std::pair<int, int>> ids;
+  for (const ApeImageRecord& record : records) ids.emplace_back(record.scene_id, record.image_id);
+  return ids;
+}
+
+TEST(SplitTrainVal, HoldsOutTheLastImagesOfEachScene) {
+  std::vector<ApeImageRecord> records;
+  for (int i = 0; i < 10; ++i) records.push_back(Record(1, i));
+  for (int i = 0; i < 3; ++i) records.push_back(Record(2, i));
+  records.push_back(Record(4, 0));
+  // Scene 1 again, but of another split: a scene of its own.
+  for (int i = 0; i < 2; ++i) records.push_back(Record(1, i, "other"));
+  std::vector<ApeImageRecord> train, val;
+  SplitTrainVal(records, 0.2, &train, &val);
+  using P = std::pair<int, int>;
+  // 10 images: the last 2; 3 images: floor(0.6) = 0, at least 1; 1 image: none; 2: 1.
+  EXPECT_EQ(Ids(val), (std::vector<P>{{1, 8}, {1, 9}, {2, 2}, {1, 1}}));
+  EXPECT_EQ(Ids(train), (std::vector<P>{{1, 0},
+                                        {1, 1},
+                                        {1, 2},
+                                        {1, 3},
+                                        {1, 4},
+                                        {1, 5},
+                                        {1, 6},
+                                        {1, 7},
+                                        {2, 0},
+                                        {2, 1},
+                                        {4, 0},
+                                        {1, 0}}));
+  ASSERT_EQ(val.size(), 4u);
+  EXPECT_EQ(val[3].rgb_path.parent_path().parent_path().parent_path(), fs::path("other"));
+  SplitTrainVal(records, 0.0, &train, &val);
+  EXPECT_EQ(train.size(), records.size());
+  EXPECT_TRUE(val.empty());
+  SplitTrainVal(records, 0.5, &train, &val);
+  EXPECT_EQ(val.size(), 5u + 1u + 0u + 1u);
+}
+
+TEST(FingerprintRecords, ChangesWithPathsPosesAndBoxes) {
+  std::vector<ApeImageRecord> records = {Record(1, 0), Record(1, 1), Record(2, 0)};
+  const std::string base = FingerprintRecords(records);
+  EXPECT_EQ(FingerprintRecords(records), base);
+  EXPECT_EQ(base.substr(0, 2), "3-");
+  EXPECT_NE(FingerprintRecords({records[0], records[1]}), base);
+  std::vector<std::string> seen = {base};
+  const auto changed = [&records](const std::function<void(ApeImageRecord*)>& change) {
+    std::vector<ApeImageRecord> copy = records;
+    change(&copy[1]);
+    return FingerprintRecords(copy);
+  };
+  // A 1 mm shift, and rotations by 1 mrad about each camera axis (about x, row 0 of R_CO is
+  // unchanged; about z, so is row 2).
+  seen.push_back(changed([](ApeImageRecord* r) {
+    r->X_CO.set_translation(r->X_CO.translation() + Eigen::Vector3d(0, 0, 0.001));
+  }));
+  for (int axis = 0; axis < 3; ++axis) {
+    seen.push_back(changed([axis](ApeImageRecord* r) {
+      const Eigen::Matrix3d R = geometry::ExpSO3(1e-3 * Eigen::Vector3d::Unit(axis));
+      r->X_CO = geometry::RigidTransform(R * r->X_CO.rotation(), r->X_CO.translation());
+    }));
+  }
+  seen.push_back(changed([](ApeImageRecord* r) { r->box.x_min += 1; }));
+  seen.push_back(changed([](ApeImageRecord* r) { r->box.y_min += 1; }));
+  seen.push_back(changed([](ApeImageRecord* r) { r->box.x_max += 1; }));
+  seen.push_back(changed([](ApeImageRecord* r) { r->box.y_max += 1; }));
+  seen.push_back(changed([](ApeImageRecord* r) { r->rgb_path = "elsewhere.png"; }));
+  seen.push_back(changed([](ApeImageRecord* r) { r->mask_path = "mask.png"; }));
+  std::vector<std::string> sorted = seen;
+  std::sort(sorted.begin(), sorted.end());
+  EXPECT_EQ(std::unique(sorted.begin(), sorted.end()), sorted.end())
+      << "two different record lists have the same fingerprint";
+}
+
+// ---------------------------------------------------------------------------------------------
+// Samples
+
+// One labelled image on disk: the textured projected box on the table.
+struct SamplerFixture {
+  TempDir dir;
+  ApeImageRecord record;
+  double diameter_m = ObjectBox().Diameter();
+
+  explicit SamplerFixture(const geometry::RigidTransform& X_CO) {
+    record.scene_id = 1;
+    record.image_id = 0;
+    record.intrinsics = TestIntrinsics();
+    record.X_CO = X_CO;
+    record.box = ExpectedProjectedBox(record.intrinsics, X_CO);
+    record.rgb_path = dir / "image.png";
+    io::WriteImage(record.rgb_path, SyntheticImage(record.intrinsics, record.box, 5));
+  }
+};
+
+ApeNetworkConfig SamplerNetwork() {
+  ApeNetworkConfig config = ApeNetworkPreset("cpu");  // Crops of 64 px, a 128 x 96 detector.
+  config.rotation_frame = RotationFrame::kViewingRay;
+  return config;
+}
+
+bool SameWindow(const CropWindow& a, const CropWindow& b) {
+  return a.centre_px == b.centre_px && a.side_px == b.side_px;
+}
+
+void ExpectSameSample(const ApeSample& a, const ApeSample& b) {
+  EXPECT_EQ(cv::norm(a.detector_image, b.detector_image, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(a.crop, b.crop, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(a.rotation_crop, b.rotation_crop, cv::NORM_INF), 0.0);
+  EXPECT_EQ(a.window.centre_px, b.window.centre_px);
+  EXPECT_EQ(a.window.side_px, b.window.side_px);
+  EXPECT_EQ(a.detector_centre_px, b.detector_centre_px);
+  EXPECT_EQ(a.detector_size_px, b.detector_size_px);
+  EXPECT_EQ(a.origin_in_crop_px, b.origin_in_crop_px);
+  EXPECT_EQ(a.normalised_depth, b.normalised_depth);
+  EXPECT_EQ(a.rotation_target, b.rotation_target);
+}
+
+// The targets of `sample` agree with its window and the record (whatever the window is).
+void ExpectConsistentTargets(const ApeSample& sample, const ApeImageRecord& record,
+                             const ApeNetworkConfig& network, double diameter_m) {
+  const camera::PinholeCamera camera(record.intrinsics);
+  const int size = network.crop_size_px;
+  const Eigen::Vector2d origin = *camera.Project(record.X_CO.translation());
+  EXPECT_LT((sample.origin_in_crop_px - sample.window.ImageToCrop(origin, size)).norm(),
+            kPixelMapTolerance_px);
+  EXPECT_NEAR(
+      sample.normalised_depth,
+      NormalisedDepth(record.X_CO.translation().z(), sample.window, record.intrinsics, diameter_m),
+      1e-12);
+  EXPECT_THAT(sample.rotation_target,
+              IsNearRotation(RotationTarget(network.rotation_frame, record.X_CO.rotation(), camera,
+                                            sample.window.centre_px),
+                             kRotationTolerance_rad));
+  EXPECT_EQ(sample.crop.size(), cv::Size(size, size));
+  EXPECT_EQ(sample.crop.type(), CV_8UC3);
+  EXPECT_EQ(sample.rotation_crop.size(), cv::Size(size, size));
+  EXPECT_EQ(sample.rotation_crop.type(), CV_8UC3);
+  EXPECT_EQ(sample.detector_image.size(),
+            cv::Size(network.detector_width_px, network.detector_height_px));
+  EXPECT_EQ(sample.detector_image.type(), CV_8UC3);
+  EXPECT_TRUE(SameWindow(sample.window, RoundToPixels(sample.window)));
+}
+
+TEST(ApeSampler, ValidationTargetsMatchTheGeometry) {
+  const SamplerFixture fixture(
+      ObjectPose(Eigen::Vector3d(0.3, -0.6, 0.9), Eigen::Vector3d(0.05, -0.03, 0.45)));
+  const ApeNetworkConfig network = SamplerNetwork();
+  const ApeSampler sampler({fixture.record}, network, ApeDataConfig{},
+                           BackgroundSource::Procedural(), fixture.diameter_m, false);
+  ASSERT_EQ(sampler.size(), 1);
+  core::Rng rng(7);
+  const ApeSample sample = sampler.Make(0, rng);
+  ExpectConsistentTargets(sample, fixture.record, network, fixture.diameter_m);
+  // No jitter: the window is the box's, rounded to pixels.
+  const CropWindow expected =
+      RoundToPixels(CropAroundBox(fixture.record.box, network.crop_context));
+  EXPECT_EQ(sample.window.centre_px, expected.centre_px);
+  EXPECT_EQ(sample.window.side_px, expected.side_px);
+  // Independently of the window's own maps: the origin in crop pixels.
+  const camera::Intrinsics& K = fixture.record.intrinsics;
+  const Eigen::Vector3d t = fixture.record.X_CO.translation();
+  const Eigen::Vector2d origin(K.fx * t.x() / t.z() + K.cx, K.fy * t.y() / t.z() + K.cy);
+  const Eigen::Vector2d corner =
+      expected.centre_px - Eigen::Vector2d::Constant(expected.side_px / 2);
+  EXPECT_LT((sample.origin_in_crop_px -
+             ((origin - corner) * 64.0 / expected.side_px - Eigen::Vector2d::Constant(0.5)))
+                .norm(),
+            kPixelMapTolerance_px);
+  // The detector sees the whole image: the box centre, scaled by 128 / 320.
+  const Eigen::Vector2d box_centre(0.5 * (fixture.record.box.x_min + fixture.record.box.x_max),
+                                   0.5 * (fixture.record.box.y_min + fixture.record.box.y_max));
+  EXPECT_LT((sample.detector_centre_px -
+             ((box_centre + Eigen::Vector2d::Constant(0.5)) * 0.4 - Eigen::Vector2d::Constant(0.5)))
+                .norm(),
+            kPixelMapTolerance_px);
+  EXPECT_NEAR(sample.detector_size_px.x(), 0.4 * fixture.record.box.Width(), 1e-9);
+  EXPECT_NEAR(sample.detector_size_px.y(), 0.4 * fixture.record.box.Height(), 1e-9);
+
+  // The same rng seed gives the same sample.
+  core::Rng again(7);
+  ExpectSameSample(sampler.Make(0, again), sample);
+}
+
+TEST(ApeSampler, RotationCropIsBlackOutsideTheBox) {
+  const SamplerFixture fixture(
+      ObjectPose(Eigen::Vector3d(0.3, -0.6, 0.9), Eigen::Vector3d(-0.04, 0.02, 0.5)));
+  ApeNetworkConfig network = SamplerNetwork();
+  network.crop_context = 1.6;  // A wide margin around the box.
+  ASSERT_TRUE(network.mask_outside_box);
+  const ApeSampler sampler({fixture.record}, network, ApeDataConfig{},
+                           BackgroundSource::Procedural(), fixture.diameter_m, false);
+  core::Rng rng(3);
+  const ApeSample sample = sampler.Make(0, rng);
+  const int size = network.crop_size_px;
+  const geometry::Box2& box = fixture.record.box;
+  // The box in crop pixels (edges); pixels more than one crop pixel away from its edges are
+  // clearly outside or inside.
+  const Eigen::Vector2d a = sample.window.ImageToCrop(Eigen::Vector2d(box.x_min, box.y_min), size);
+  const Eigen::Vector2d b = sample.window.ImageToCrop(Eigen::Vector2d(box.x_max, box.y_max), size);
+  int outside = 0, outside_lit_in_crop = 0, inside = 0;
+  for (int r = 0; r < size; ++r) {
+    for (int c = 0; c < size; ++c) {
+      const bool out =
+          c + 0.5 < a.x() - 1 || c - 0.5 > b.x() + 1 || r + 0.5 < a.y() - 1 || r - 0.5 > b.y() + 1;
+      const bool in =
+          c - 0.5 > a.x() + 1 && c + 0.5 < b.x() - 1 && r - 0.5 > a.y() + 1 && r + 0.5 < b.y() - 1;
+      const cv::Vec3b masked = sample.rotation_crop.at<cv::Vec3b>(r, c);
+      const cv::Vec3b full = sample.crop.at<cv::Vec3b>(r, c);
+      if (out) {
+        ++outside;
+        EXPECT_EQ(masked, cv::Vec3b(0, 0, 0)) << "row " << r << " column " << c;
+        if (full != cv::Vec3b(0, 0, 0)) ++outside_lit_in_crop;
+      } else if (in) {
+        ++inside;
+        EXPECT_EQ(masked, full) << "row " << r << " column " << c;
+      }
+    }
+  }
+  EXPECT_GT(outside, size);                     // The test saw a margin...
+  EXPECT_GT(outside_lit_in_crop, outside / 2);  // ...that the unmasked crop has content in,
+  EXPECT_GT(inside, size * size / 4);           // and the box's inside.
+
+  network.mask_outside_box = false;
+  const ApeSampler unmasked({fixture.record}, network, ApeDataConfig{},
+                            BackgroundSource::Procedural(), fixture.diameter_m, false);
+  core::Rng rng2(3);
+  const ApeSample plain = unmasked.Make(0, rng2);
+  EXPECT_EQ(cv::norm(plain.rotation_crop, plain.crop, cv::NORM_INF), 0.0);
+}
+
+TEST(ApeSampler, TrainingJittersWithinTheConfiguredRanges) {
+  const SamplerFixture fixture(
+      ObjectPose(Eigen::Vector3d(-0.5, 0.2, 0.1), Eigen::Vector3d(0.09, 0.06, 0.55)));
+  const ApeNetworkConfig network = SamplerNetwork();
+  ApeDataConfig data;
+  data.cache_images = true;
+  data.crop_rotation_deg = 0.0;  // The roll moves the targets; see TrainingRoll... below.
+  const ApeSampler sampler({fixture.record}, network, data, BackgroundSource::Procedural(),
+                           fixture.diameter_m, true);
+  const CropWindow unjittered = CropAroundBox(fixture.record.box, network.crop_context);
+  std::vector<ApeSample> samples;
+  for (uint64_t seed = 0; seed < 12; ++seed) {
+    core::Rng rng(seed);
+    samples.push_back(sampler.Make(0, rng));
+    const ApeSample& sample = samples.back();
+    SCOPED_TRACE(::testing::Message() << "seed " << seed);
+    ExpectConsistentTargets(sample, fixture.record, network, fixture.diameter_m);
+    // The box centre stays inside the detector input, and the box is not empty.
+    EXPECT_GE(sample.detector_centre_px.x(), 0.0);
+    EXPECT_LE(sample.detector_centre_px.x(), network.detector_width_px);
+    EXPECT_GE(sample.detector_centre_px.y(), 0.0);
+    EXPECT_LE(sample.detector_centre_px.y(), network.detector_height_px);
+    EXPECT_GT(sample.detector_size_px.x(), 0.0);
+    EXPECT_GT(sample.detector_size_px.y(), 0.0);
+    // Crop jitter: shift <= crop_shift x side per axis, scale within exp(+-crop_scale), plus
+    // the rounding to whole pixels.
+    const double max_shift = data.crop_shift * unjittered.side_px + 0.5 + 1e-9;
+    EXPECT_LE(std::abs(sample.window.centre_px.x() - unjittered.centre_px.x()), max_shift);
+    EXPECT_LE(std::abs(sample.window.centre_px.y() - unjittered.centre_px.y()), max_shift);
+    EXPECT_LE(sample.window.side_px, unjittered.side_px * std::exp(data.crop_scale) + 0.5);
+    EXPECT_GE(sample.window.side_px, unjittered.side_px * std::exp(-data.crop_scale) - 0.5);
+  }
+  // Different seeds draw different samples; the same seed the same one.
+  int distinct_windows = 0;
+  for (size_t i = 1; i < samples.size(); ++i) {
+    EXPECT_GT(cv::norm(samples[i].detector_image, samples[0].detector_image, cv::NORM_L1), 0.0);
+    EXPECT_GT(cv::norm(samples[i].crop, samples[0].crop, cv::NORM_L1), 0.0);
+    if (!SameWindow(samples[i].window, samples[0].window)) ++distinct_windows;
+  }
+  EXPECT_GE(distinct_windows, 8);
+  core::Rng rng(5);
+  ExpectSameSample(sampler.Make(0, rng), samples[5]);
+}
+
+// With crop_rotation_deg, a training crop is the view of a camera rolled about the viewing
+// ray: V' with R_V'V = [M 0; 0 1], where M (2 x 2) maps crop offsets from the centre. The image,
+// the origin target and the rotation target must all turn by that same M.
+TEST(ApeSampler, TrainingRollTurnsTheCropAndBothTargetsTogether) {
+  const TempDir dir;
+  const camera::Intrinsics K = TestIntrinsics();
+  // The origin projects onto the pixel (200, 90), marked white on a dark image; the box puts it
+  // ~14 px from the crop centre so that the roll moves it visibly, and ~20 px from the crop's
+  // edges, so that the warp's reflected border (BORDER_REFLECT101) never mirrors the marker
+  // next to itself.
+  const int u = 200, v = 90;
+  const double z = 0.5;
+  ApeImageRecord record;
+  record.intrinsics = K;
+  record.X_CO = ObjectPose(Eigen::Vector3d(0.4, -0.3, 0.2),
+                           Eigen::Vector3d((u - K.cx) * z / K.fx, (v - K.cy) * z / K.fy, z));
+  record.box = {u - 15.0, v - 15.0, u + 35.0, v + 35.0};
+  record.rgb_path = dir / "marked.png";
+  cv::Mat image(K.height_px, K.width_px, CV_8UC3, cv::Scalar::all(40));
+  image(cv::Rect(u - 1, v - 1, 3, 3)).setTo(cv::Scalar::all(255));
+  io::WriteImage(record.rgb_path, image);
+
+  ApeDataConfig data;
+  data.crop_rotation_deg = 20.0;
+  // No blending and no photometric change: the crop is the image, cut, resized and turned.
+  data.keep_background_probability = 1.0;
+  data.blend.brightness_jitter = 0.0;
+  data.blend.contrast_jitter = 0.0;
+  data.blend.hue_jitter_deg = 0.0;
+  data.blend.saturation_jitter = 0.0;
+  data.blend.blur_probability = 0.0;
+  data.blend.noise_max_stddev = 0.0;
+  const ApeNetworkConfig network = SamplerNetwork();  // kViewingRay.
+  const ApeSampler sampler({record}, network, data, BackgroundSource::Procedural(),
+                           ObjectBox().Diameter(), true);
+  const camera::PinholeCamera camera(K);
+  const int size = network.crop_size_px;
+  const Eigen::Vector2d centre = Eigen::Vector2d::Constant(0.5 * (size - 1));
+  // Two resamplings of a 3 x 3 square (and 8-bit rounding) keep its centroid within a few
+  // tenths of a pixel; rolling the wrong way would move it by 2 x 14 px x sin(angle), 2.4 px at
+  // 5 deg.
+  constexpr double kMarkerTolerance_px = 0.5;
+  int rolled = 0;
+  for (uint64_t seed = 0; seed < 12; ++seed) {
+    SCOPED_TRACE(::testing::Message() << "seed " << seed);
+    core::Rng rng(seed);
+    const ApeSample sample = sampler.Make(0, rng);
+    const Eigen::Vector2d unrolled_origin = sample.window.ImageToCrop(Eigen::Vector2d(u, v), size);
+    const Eigen::Matrix3d unrolled_target = RotationTarget(
+        RotationFrame::kViewingRay, record.X_CO.rotation(), camera, sample.window.centre_px);
+    // The target turned about the ray's z axis only, by at most crop_rotation_deg.
+    const Eigen::Matrix3d R_VpV = sample.rotation_target * unrolled_target.transpose();
+    ASSERT_LT(geometry::RotationDeviation(R_VpV), 1e-9);
+    EXPECT_NEAR(R_VpV(2, 2), 1.0, 1e-12);
+    const double angle_deg =
+        geometry::GeodesicAngle(R_VpV, Eigen::Matrix3d::Identity()) * 180 / M_PI;
+    EXPECT_LE(angle_deg, data.crop_rotation_deg + 1e-9);
+    if (angle_deg > 5.0) ++rolled;
+    // The origin turned by the same M.
+    const Eigen::Matrix2d M = R_VpV.topLeftCorner<2, 2>();
+    EXPECT_LT((sample.origin_in_crop_px - (centre + M * (unrolled_origin - centre))).norm(), 1e-9);
+    // And the image too: the marker lies at the origin target.
+    // (Its centroid within 6 px of the target, holding all of its brightness.)
+    const cv::Point near(static_cast<int>(std::lround(sample.origin_in_crop_px.x())) - 6,
+                         static_cast<int>(std::lround(sample.origin_in_crop_px.y())) - 6);
+    ASSERT_TRUE(cv::Rect(0, 0, size, size).contains(near) &&
+                cv::Rect(0, 0, size, size).contains(near + cv::Point(12, 12)));
+    cv::Mat grey;
+    cv::extractChannel(sample.crop(cv::Rect(near, cv::Size(13, 13))), grey, 0);
+    grey.convertTo(grey, CV_64F, 1.0, -40.0);
+    cv::threshold(grey, grey, 0.0, 0.0, cv::THRESH_TOZERO);
+    const cv::Moments m = cv::moments(grey);
+    const double scale = size / sample.window.side_px;
+    EXPECT_NEAR(m.m00 / (9 * 215 * scale * scale), 1.0, 0.1);
+    ASSERT_GT(m.m00, 0.0);
+    EXPECT_NEAR(near.x + m.m10 / m.m00, sample.origin_in_crop_px.x(), kMarkerTolerance_px);
+    EXPECT_NEAR(near.y + m.m01 / m.m00, sample.origin_in_crop_px.y(), kMarkerTolerance_px);
+  }
+  EXPECT_GE(rolled, 6);  // Most draws rolled by more than 5 deg: the checks above had teeth.
+
+  // In the camera frame the crop is never rolled.
+  ApeNetworkConfig camera_frame = network;
+  camera_frame.rotation_frame = RotationFrame::kCamera;
+  const ApeSampler unrolled({record}, camera_frame, data, BackgroundSource::Procedural(),
+                            ObjectBox().Diameter(), true);
+  for (uint64_t seed = 0; seed < 4; ++seed) {
+    core::Rng rng(seed);
+    ExpectConsistentTargets(unrolled.Make(0, rng), record, camera_frame, ObjectBox().Diameter());
+  }
+}
+
+TEST(ApeSampler, RejectsAnImageWhoseSizeDiffersFromItsScene) {
+  const TempDir dir;
+  const fs::path split = dir / "train";
+  const geometry::RigidTransform X_CO =
+      ObjectPose(Eigen::Vector3d(0.1, 0.2, 0.3), Eigen::Vector3d(0.0, 0.0, 0.5));
+  {
+    io::BopSceneWriter writer = io::BopSceneWriter::Create(io::BopSceneDir(split, 1));
+    io::WriteImage(writer.RgbPath(0), cv::Mat(240, 320, CV_8UC3, cv::Scalar::all(100)));
+    writer.AddImage(0, Entry({{kObjId, X_CO}}));
+    io::WriteImage(writer.RgbPath(1), cv::Mat(120, 160, CV_8UC3, cv::Scalar::all(100)));
+    writer.AddImage(1, Entry({{kObjId, X_CO}}));
+    writer.Flush();
+  }
+  const auto records = ListApeImages({split}, kObjId, ObjectBox(), MaskSource::kAuto);
+  ASSERT_EQ(records.size(), 2u);
+  const ApeSampler sampler(records, SamplerNetwork(), ApeDataConfig{},
+                           BackgroundSource::Procedural(), ObjectBox().Diameter(), false);
+  core::Rng rng(1);
+  EXPECT_NO_THROW(sampler.Make(0, rng));
+  EXPECT_THAT(MessageOf<std::invalid_argument>([&] { sampler.Make(1, rng); }),
+              AllOf(HasSubstr(records[1].rgb_path.string()), HasSubstr("160 x 120"),
+                    HasSubstr("320 x 240")));
+  EXPECT_THAT(MessageOf<std::invalid_argument>([&] { sampler.Make(2, rng); }),
+              HasSubstr("index 2"));
+}
+
+TEST(ApeSampler, RejectsBadArguments) {
+  const ApeNetworkConfig network = SamplerNetwork();
+  EXPECT_THAT(MessageOf<std::invalid_argument>([&] {
+                ApeSampler({}, network, ApeDataConfig{}, BackgroundSource::Procedural(), 0.1, true);
+              }),
+              HasSubstr("no labelled images"));
+  EXPECT_THAT(MessageOf<std::invalid_argument>([&] {
+                ApeSampler({Record(1, 0)}, network, ApeDataConfig{}, BackgroundSource::Procedural(),
+                           -1.0, true);
+              }),
+              HasSubstr("diameter_m (-1)"));
+  ApeDataConfig bad;
+  bad.crop_scale = 0.7;
+  EXPECT_THAT(MessageOf<std::invalid_argument>([&] {
+                ApeSampler({Record(1, 0)}, network, bad, BackgroundSource::Procedural(), 0.1, true);
+              }),
+              HasSubstr("crop_scale (0.7)"));
+}
+
+}  // namespace
+}  // namespace graspose::rigid

@@ -1,0 +1,285 @@
+// Training, resuming and estimating with the APE network on a tiny synthetic dataset.
+#include "graspose/rigid/ape_train.h"
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <Eigen/LU>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgproc.hpp>
+
+#include "graspose/core/process.h"
+#include "graspose/geometry/rotation.h"
+#include "graspose/io/bop_dataset.h"
+#include "graspose/io/image_io.h"
+#include "graspose/io/json_config.h"
+#include "graspose/learn/checkpoint.h"
+#include "graspose/learn/metrics_log.h"
+#include "graspose/learn/trainer.h"
+#include "graspose/rigid/ape_data.h"
+#include "graspose/rigid/ape_estimator.h"
+#include "graspose/rigid/ape_network.h"
+#include "support/ape_synthetic.h"
+#include "support/error_messages.h"
+#include "support/temp_dir.h"
+
+namespace graspose::rigid {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::MessageOf;
+using testing::SyntheticApeCamera;
+using testing::SyntheticApeObject;
+using testing::TempDir;
+using testing::TinyApeTrainConfig;
+using testing::WriteSyntheticApeSplit;
+
+core::ProgressOptions Quiet() {
+  core::ProgressOptions options;
+  options.quiet = true;
+  return options;
+}
+
+// Every parameter and buffer of the model folder `dir`, by name.
+std::map<std::string, torch::Tensor> Weights(const fs::path& dir, const ApeNetworkConfig& config) {
+  ApeNetwork network(config);
+  learn::LoadCheckpoint(dir, *network, nullptr);
+  std::map<std::string, torch::Tensor> out;
+  for (const auto& item : network->named_parameters()) out[item.key()] = item.value().clone();
+  for (const auto& item : network->named_buffers()) out[item.key()] = item.value().clone();
+  return out;
+}
+
+class ApeTrainTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    data_ = new TempDir();
+    WriteSyntheticApeSplit(data_->path() / "train", 16, 7);
+  }
+  static void TearDownTestSuite() {
+    delete data_;
+    data_ = nullptr;
+  }
+  static fs::path Split() { return data_->path() / "train"; }
+  static TempDir* data_;
+};
+TempDir* ApeTrainTest::data_ = nullptr;
+
+TEST_F(ApeTrainTest, WritesTheModelFolderAndTheModelEstimatesPoses) {
+  TempDir out;
+  const ApeTrainConfig config = TinyApeTrainConfig(6);
+  const ApeTrainSummary summary =
+      TrainApe({Split()}, SyntheticApeObject(), config, out / "m", Quiet());
+  EXPECT_EQ(summary.steps, 6);
+  EXPECT_EQ(summary.stop_reason, "completed");
+  EXPECT_EQ(summary.train_images + summary.val_images, 16);
+  EXPECT_EQ(summary.val_images, 4);
+  for (const char* file :
+       {kApeTrainConfigFile, kApeMetricsFile, kApeCurveFile, kApeSummaryFile, "object.json"}) {
+    EXPECT_TRUE(fs::exists(out / "m" / file)) << file;
+  }
+  EXPECT_TRUE(learn::CheckpointExists(out / "m" / kApeModelDir));
+  EXPECT_TRUE(learn::CheckpointExists(out / "m" / kApeCheckpointDir));
+  const std::vector<learn::MetricsEntry> log = learn::ReadMetricsLog(out / "m" / kApeMetricsFile);
+  ASSERT_FALSE(log.empty());
+  EXPECT_EQ(log.back().step, 6);
+  bool has_val = false;
+  for (const learn::MetricsEntry& entry : log) has_val |= entry.values.count("val_loss") > 0;
+  EXPECT_TRUE(has_val);
+
+  ApeEstimator estimator(out / "m", "cpu");
+  EXPECT_EQ(estimator.object().name, "block");
+  const io::BopScene scene = io::ReadBopScene(Split() / "000000");
+  const cv::Mat image = io::ReadColorImage(*scene.FindColorImage(0));
+  const camera::PinholeCamera camera(SyntheticApeCamera());
+  const std::vector<io::PoseEstimate> poses = estimator.Estimate(image, camera);
+  for (const io::PoseEstimate& pose : poses) {
+    EXPECT_EQ(pose.obj_id, 1);
+    EXPECT_TRUE(pose.X_CO.translation().allFinite());
+    EXPECT_GT(pose.X_CO.translation().z(), 0.0);
+    EXPECT_NEAR(pose.X_CO.rotation().determinant(), 1.0, 1e-9);
+  }
+}
+
+TEST_F(ApeTrainTest, AnInterruptedRunResumesExactly) {
+  TempDir out;
+  const ApeTrainConfig config = TinyApeTrainConfig(6);
+  TrainApe({Split()}, SyntheticApeObject(), config, out / "straight", Quiet());
+
+  core::RequestInterrupt();  // Stops after the first step, writing the checkpoint.
+  const ApeTrainSummary first =
+      TrainApe({Split()}, SyntheticApeObject(), config, out / "resumed", Quiet());
+  core::ClearInterrupt();
+  EXPECT_EQ(first.stop_reason, "interrupted");
+  EXPECT_EQ(first.steps, 1);
+  const ApeTrainSummary second =
+      TrainApe({Split()}, SyntheticApeObject(), config, out / "resumed", Quiet());
+  EXPECT_TRUE(second.resumed);
+  EXPECT_EQ(second.steps, 6);
+  EXPECT_EQ(second.steps_this_run, 5);
+
+  const auto a = Weights(out / "straight" / kApeCheckpointDir, config.network);
+  const auto b = Weights(out / "resumed" / kApeCheckpointDir, config.network);
+  ASSERT_EQ(a.size(), b.size());
+  for (const auto& [name, tensor] : a) {
+    ASSERT_TRUE(b.count(name)) << name;
+    EXPECT_TRUE(torch::equal(tensor, b.at(name))) << name << " differs after resuming";
+  }
+  // The resumed log has each step once.
+  const auto log = learn::ReadMetricsLog(out / "resumed" / kApeMetricsFile);
+  int64_t previous = -1;
+  for (const learn::MetricsEntry& entry : log) {
+    EXPECT_GE(entry.step, previous);
+    previous = entry.step;
+  }
+}
+
+TEST_F(ApeTrainTest, RefusesToResumeWithAnotherConfig) {
+  TempDir out;
+  TrainApe({Split()}, SyntheticApeObject(), TinyApeTrainConfig(2), out / "m", Quiet());
+  ApeTrainConfig other = TinyApeTrainConfig(2);
+  other.batch_size = 3;
+  const std::string message = MessageOf<std::invalid_argument>(
+      [&] { TrainApe({Split()}, SyntheticApeObject(), other, out / "m", Quiet()); });
+  EXPECT_NE(message.find("batch_size"), std::string::npos) << message;
+  // Threads and loader workers may change.
+  ApeTrainConfig more_workers = TinyApeTrainConfig(2);
+  more_workers.loader_workers = 0;
+  EXPECT_NO_THROW(TrainApe({Split()}, SyntheticApeObject(), more_workers, out / "m", Quiet()));
+}
+
+TEST_F(ApeTrainTest, RefusesAFolderThatIsNotATrainingOutput) {
+  TempDir out;
+  fs::create_directories(out / "m");
+  std::ofstream(out / "m" / "notes.txt") << "mine";
+  const std::string message = MessageOf<std::invalid_argument>([&] {
+    TrainApe({Split()}, SyntheticApeObject(), TinyApeTrainConfig(2), out / "m", Quiet());
+  });
+  EXPECT_NE(message.find("not a training output"), std::string::npos) << message;
+}
+
+TEST_F(ApeTrainTest, AnEmptyDatasetIsAClearError) {
+  TempDir out;
+  ObjectConfig other = SyntheticApeObject();
+  other.obj_id = 5;
+  const std::string message = MessageOf<std::invalid_argument>(
+      [&] { TrainApe({Split()}, other, TinyApeTrainConfig(2), out / "m", Quiet()); });
+  EXPECT_NE(message.find("no labelled images"), std::string::npos) << message;
+  EXPECT_NE(message.find("obj_id 5"), std::string::npos) << message;
+}
+
+TEST_F(ApeTrainTest, ANonFiniteLossStopsAndKeepsTheLastGoodCheckpoint) {
+  TempDir out;
+  ApeTrainConfig config = TinyApeTrainConfig(40);
+  config.checkpoint_every = 1;
+  config.schedule.base_learning_rate = 1e12;
+  config.schedule.min_learning_rate = 1e12;
+  config.schedule.warmup_steps = 0;
+  std::string message;
+  try {
+    TrainApe({Split()}, SyntheticApeObject(), config, out / "m", Quiet());
+  } catch (const learn::NonFiniteLossError& error) {
+    message = error.what();
+  }
+  ASSERT_FALSE(message.empty()) << "a learning rate of 1e12 should make the loss non-finite";
+  EXPECT_NE(message.find("at step"), std::string::npos) << message;
+  EXPECT_NE(message.find(kApeCheckpointDir), std::string::npos) << message;
+  ApeNetwork network(config.network);
+  EXPECT_NO_THROW(learn::LoadCheckpoint(out / "m" / kApeCheckpointDir, *network, nullptr));
+}
+
+TEST_F(ApeTrainTest, EstimatorRejectsOtherVersionsMissingFilesAndWrongImageSizes) {
+  TempDir out;
+  TrainApe({Split()}, SyntheticApeObject(), TinyApeTrainConfig(2), out / "m", Quiet());
+  const fs::path model = out / "m" / kApeModelDir;
+  ApeEstimator estimator(out / "m", "cpu");
+  const cv::Mat image(72, 96, CV_8UC3, cv::Scalar::all(100));
+  camera::Intrinsics other = SyntheticApeCamera();
+  other.width_px = 128;
+  const std::string size_message = MessageOf<std::invalid_argument>([&] {
+    estimator.EstimateFromBox(image, camera::PinholeCamera(other),
+                              Detection{geometry::Box2{10, 10, 40, 40}, 1.0});
+  });
+  EXPECT_NE(size_message.find("96 x 72"), std::string::npos) << size_message;
+  EXPECT_NE(size_message.find("128 x 72"), std::string::npos) << size_message;
+
+  fs::copy(out / "m", out / "old", fs::copy_options::recursive);
+  nlohmann::json manifest = io::ReadJsonFile(out / "old" / kApeModelDir / "manifest.json");
+  manifest["format_version"] = 99;
+  io::WriteJsonFile(out / "old" / kApeModelDir / "manifest.json", manifest);
+  const std::string version_message =
+      MessageOf<std::runtime_error>([&] { ApeEstimator(out / "old", "cpu"); });
+  EXPECT_NE(version_message.find("format 99"), std::string::npos) << version_message;
+
+  fs::remove(model / "model.pt");
+  const std::string missing_message =
+      MessageOf<std::runtime_error>([&] { ApeEstimator(out / "m", "cpu"); });
+  EXPECT_NE(missing_message.find("model.pt"), std::string::npos) << missing_message;
+}
+
+// A model trained with one camera gives the same pose with another camera matrix when the
+// image is what that camera would see: twice the focal length (the image scaled by 2) and a
+// shifted principal point (the image shifted). Tx, Ty come from eq. 4.1 with the camera at
+// hand, and the depth network's target is normalised by the focal length and crop size.
+TEST_F(ApeTrainTest, PosesDoNotDependOnTheCameraMatrix) {
+  TempDir out;
+  TrainApe({Split()}, SyntheticApeObject(), TinyApeTrainConfig(20), out / "m", Quiet());
+  ApeEstimator estimator(out / "m", "cpu");
+  const io::BopScene scene = io::ReadBopScene(Split() / "000000");
+  const cv::Mat image = io::ReadColorImage(*scene.FindColorImage(3));
+  const io::BopBoxPx& b = (*scene.image(3).gt_info)[0].bbox_visib;
+  const geometry::Box2 box{static_cast<double>(b.x), static_cast<double>(b.y),
+                           static_cast<double>(b.x + b.width), static_cast<double>(b.y + b.height)};
+  const camera::Intrinsics K = SyntheticApeCamera();
+  const ApeEstimate base = estimator.EstimateFromBox(image, camera::PinholeCamera(K), {box, 1.0});
+
+  // Shifted principal point: the same pixels 8 px right and 4 px down.
+  cv::Mat shifted(K.height_px + 4, K.width_px + 8, CV_8UC3, cv::Scalar::all(0));
+  image.copyTo(shifted(cv::Rect(8, 4, K.width_px, K.height_px)));
+  camera::Intrinsics K_shift = K;
+  K_shift.width_px += 8;
+  K_shift.height_px += 4;
+  K_shift.cx += 8;
+  K_shift.cy += 4;
+  const ApeEstimate moved = estimator.EstimateFromBox(
+      shifted, camera::PinholeCamera(K_shift),
+      {geometry::Box2{box.x_min + 8, box.y_min + 4, box.x_max + 8, box.y_max + 4}, 1.0});
+  EXPECT_LT((moved.pose.X_CO.translation() - base.pose.X_CO.translation()).norm(), 1e-6);
+  EXPECT_LT(geometry::GeodesicAngle(moved.pose.X_CO.rotation(), base.pose.X_CO.rotation()), 1e-6);
+
+  // Twice the focal length: what the network sees (the crop) and what it predicts (origin in
+  // the crop, normalised depth, rotation in the viewing-ray frame) are the same for the view of
+  // a camera with fx, fy, cx, cy doubled, and they decode to the true pose with either camera.
+  const geometry::RigidTransform X_CO = scene.image(3).gt[0].X_CO;
+  camera::Intrinsics K2 = K;
+  K2.width_px *= 2;
+  K2.height_px *= 2;
+  K2.fx *= 2;
+  K2.fy *= 2;
+  K2.cx *= 2;
+  K2.cy *= 2;
+  const camera::PinholeCamera camera1(K), camera2(K2);
+  const CropWindow window1 = CropAroundBox(box, 1.3);
+  const CropWindow window2 = CropAroundBox(
+      geometry::Box2{2 * box.x_min, 2 * box.y_min, 2 * box.x_max, 2 * box.y_max}, 1.3);
+  const double D = SyntheticApeObject().BoxDiameter();
+  const Eigen::Vector2d origin1 = window1.ImageToCrop(*camera1.Project(X_CO.translation()), 32);
+  const Eigen::Vector2d origin2 = window2.ImageToCrop(*camera2.Project(X_CO.translation()), 32);
+  EXPECT_LT((origin1 - origin2).norm(), 1e-9);
+  const double depth1 = NormalisedDepth(X_CO.translation().z(), window1, K, D);
+  const double depth2 = NormalisedDepth(X_CO.translation().z(), window2, K2, D);
+  EXPECT_NEAR(depth1, depth2, 1e-12);
+  const Eigen::Matrix3d target1 =
+      RotationTarget(RotationFrame::kViewingRay, X_CO.rotation(), camera1, window1.centre_px);
+  const Eigen::Matrix3d target2 =
+      RotationTarget(RotationFrame::kViewingRay, X_CO.rotation(), camera2, window2.centre_px);
+  EXPECT_LT(geometry::GeodesicAngle(target1, target2), 1e-9);
+  // Decoding with the camera at hand (eq. 4.1 for Tx, Ty).
+  const Eigen::Vector3d t2 = camera2.PositionFromCentreAndDepth(
+      window2.CropToImage(origin2, 32), DepthFromNormalised(depth1, window2, K2, D));
+  EXPECT_LT((t2 - X_CO.translation()).norm(), 1e-9);
+}
+
+}  // namespace
+}  // namespace graspose::rigid
