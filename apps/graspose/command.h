@@ -5,6 +5,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <filesystem>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -52,5 +53,14 @@ Command RegisterSimCaptureCommand(CLI::App& parent, GlobalOptions& options);
 Command RegisterCaptureCommand(CLI::App& parent, GlobalOptions& options);
 Command RegisterAugmentCommand(CLI::App& parent, GlobalOptions& options);
 Command RegisterEvalLabelsCommand(CLI::App& parent, GlobalOptions& options);
+Command RegisterTrainCommand(CLI::App& parent, GlobalOptions& options);
+Command RegisterPredictCommand(CLI::App& parent, GlobalOptions& options);
+Command RegisterEvalCommand(CLI::App& parent, GlobalOptions& options);
+Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options);
+
+/// The labelled split of a capture output folder (its train/), or `folder` itself.
+std::filesystem::path TrainingSplitOf(const std::filesystem::path& folder);
+/// The ground-truth split of a sim-capture output folder (its ground_truth/), or `folder`.
+std::filesystem::path GroundTruthSplitOf(const std::filesystem::path& folder);
 
 }  // namespace graspose::app

@@ -33,7 +33,9 @@ int Run(int argc, char** argv) {
       app::RegisterCameraCommand(app, options),     app::RegisterBoardCommand(app, options),
       app::RegisterSimCaptureCommand(app, options), app::RegisterCaptureCommand(app, options),
       app::RegisterAugmentCommand(app, options),    app::RegisterEvalLabelsCommand(app, options),
-      app::RegisterBopInfoCommand(app, options),
+      app::RegisterBopInfoCommand(app, options),    app::RegisterTrainCommand(app, options),
+      app::RegisterPredictCommand(app, options),    app::RegisterEvalCommand(app, options),
+      app::RegisterDemoCommand(app, options),
   };
 
   // CLI11 would answer an unknown command word with "A subcommand is required"; name it instead.

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "graspose/io/atomic_file.h"
+#include "support/cli_run.h"
 #include "support/temp_dir.h"
 
 namespace graspose {
@@ -15,33 +16,12 @@ namespace {
 
 using ::testing::HasSubstr;
 
-struct RunResult {
-  int exit_code = -1;
-  std::string out;  // stdout
-  std::string err;  // stderr
-};
+using testing::RunCli;
+using testing::RunResult;
 
-// Runs the CLI with `arguments` (already shell-quoted), capturing stdout and stderr separately.
-RunResult RunCli(const std::string& arguments) {
-  testing::TempDir dir;
-  const std::string err_path = (dir / "stderr.txt").string();
-  const std::string command = std::string(GRASPOSE_CLI_PATH) + " " + arguments + " 2>" + err_path;
-  RunResult result;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) return result;
-  std::array<char, 4096> buffer;
-  size_t count;
-  while ((count = fread(buffer.data(), 1, buffer.size(), pipe)) > 0)
-    result.out.append(buffer.data(), count);
-  const int status = pclose(pipe);
-  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  result.err = io::ReadFileToString(err_path);
-  return result;
-}
-
-constexpr const char* kCommands[] = {"version", "render-demo", "camera",
-                                     "board",   "sim-capture", "capture",
-                                     "augment", "eval-labels", "bop-info"};
+constexpr const char* kCommands[] = {
+    "version",     "render-demo", "camera", "board",   "sim-capture", "capture", "augment",
+    "eval-labels", "bop-info",    "train",  "predict", "eval",        "demo"};
 
 TEST(Cli, HelpListsSubcommands) {
   const RunResult run = RunCli("--help");
