@@ -1,24 +1,18 @@
 #!/usr/bin/env bash
-# Sets up a fresh machine (Debian packages + Release build) and runs graspose's main job: the
-# rigid-object capture flow on a simulated session whose ground truth is exact.
-#   1. render the built-in demo world (a quick check that offscreen rendering works);
-#   2. sim-capture: a 600-frame hand-held session around the drill on a marker board;
-#   3. capture: label every usable frame from the video frames alone (marker board, eq. 3.1);
-#   4. eval-labels: compare the labels with the simulator's ground truth;
-#   5. augment: blend the labelled object onto new backgrounds.
-# Outputs go under out/demo (or the folder given as the first argument). The pose network's
-# training and evaluation join this job when they land.
+# Sets up a fresh machine (Debian packages + Release build) and runs graspose's main job,
+# `graspose demo`: for each built-in object (drill, pliers, tool) a simulated capture session,
+# automatic labels from the marker board (`capture`), training the APE pose network with the
+# cpu preset (`train`), and evaluation with overlays on a held-out simulated session with
+# another table, lights and camera path (`eval`), ending with the thesis's Tables 4.1 and 4.2.
+# Outputs go under out/demo (or the folder given as the first argument); rerunning resumes.
+#   GRASPOSE_DEMO_OBJECTS=drill scripts/demo.sh     one object only
+#   GRASPOSE_DEMO_ARGS="--frames 120 --steps 200"   any other `graspose demo` options
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
 graspose="${GRASPOSE_BUILD_DIR:-build}/apps/graspose/graspose"
 out="${1:-out/demo}"
-frames="${GRASPOSE_DEMO_FRAMES:-600}"
-
-"$graspose" render-demo --out "$out/render"
-"$graspose" sim-capture --object drill --frames "$frames" --seed 1 --out "$out/session"
-"$graspose" capture --input "$out/session/frames" --camera "$out/session/camera.yml" \
-  --board "$out/session/board.json" --object "$out/session/object.json" --out "$out/labels"
-"$graspose" eval-labels --labels "$out/labels" --ground-truth "$out/session" --out "$out/eval"
-"$graspose" augment --input "$out/labels/train" --out "$out/augmented/train" --variants 4
-echo "demo: outputs in $out (eval/eval_labels.json, labels/coverage.png, augmented/train)"
+objects="${GRASPOSE_DEMO_OBJECTS:-drill,pliers,tool}"
+# shellcheck disable=SC2086
+"$graspose" demo --out "$out" --objects "$objects" ${GRASPOSE_DEMO_ARGS:-}
+echo "demo: outputs in $out (demo_report.md, <object>/eval/overlays, <object>/model)"

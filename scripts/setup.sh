@@ -20,6 +20,7 @@ packages=(
   libnanoflann-dev         # k-d tree for ADD-S nearest neighbours
   libtorch-dev             # the learned models (PyTorch C++ 1.13)
   libopenblas0-openmp      # fast BLAS; Debian's default reference BLAS is slow
+  python3-torch            # bench/ape_torch_compare.py: side-by-side with graspose
   googletest libgtest-dev libgmock-dev libbenchmark-dev  # tests and benchmarks
   clang-format             # formatting check in CI
 )
