@@ -144,11 +144,12 @@ struct ApeSample {
   cv::Mat rotation_crop;
   /// The crop's window in the image (whole pixels).
   CropWindow window;
-  /// The object origin's image position in crop pixels (the position network's target).
+  /// The object origin's image position in crop pixels (the position network's target), turned
+  /// with the crop when a training crop is rolled (ApeDataConfig::crop_rotation_deg).
   Eigen::Vector2d origin_in_crop_px = Eigen::Vector2d::Zero();
   /// NormalisedDepth() of the object origin.
   double normalised_depth = 0.0;
-  /// RotationTarget() of R_CO.
+  /// RotationTarget() of R_CO, times Rz(-roll) for a rolled training crop.
   Eigen::Matrix3d rotation_target = Eigen::Matrix3d::Identity();
 };
 
