@@ -86,7 +86,11 @@ void RunSession(const rigid::SimCaptureConfig& config, const std::string& object
 
 void RunLabels(const fs::path& session, const fs::path& dir,
                const core::ProgressOptions& progress) {
-  if (fs::exists(dir / rigid::kCaptureSummaryFile)) return;
+  // capture writes its summary also when interrupted; only a finished run is skipped.
+  if (fs::exists(dir / rigid::kCaptureSummaryFile) &&
+      !io::ReadJsonFile(dir / rigid::kCaptureSummaryFile).value("interrupted", true)) {
+    return;
+  }
   const std::unique_ptr<io::FrameSource> source =
       io::OpenFrameSource((session / "frames").string(), {});
   const camera::Intrinsics intrinsics = io::ReadCameraFile(session / "camera.yml");

@@ -147,5 +147,35 @@ TEST_F(CliApeTest, BadInputsAreOneLineUserErrors) {
   EXPECT_THAT(run.err, HasSubstr("no BOP scenes"));
 }
 
+// The main job at its smallest: every stage runs, the report has the tables, and a rerun
+// skips the finished stages.
+TEST(CliDemo, RunsEveryStageAndResumes) {
+  testing::TempDir dir;
+  const std::string args = "demo --out " + (dir / "demo").string() +
+                           " --objects drill --frames 24 --test-frames 6 --steps 4 --quiet";
+  const RunResult run = RunCli(args);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_THAT(run.out, HasSubstr("| drill | 6 |"));
+  EXPECT_THAT(run.out, HasSubstr("Orientation error (deg)"));
+  for (const char* file :
+       {"demo_report.md", "demo_report.json", "drill/model/model/manifest.json",
+        "drill/labels/capture_summary.json", "drill/eval/eval.md", "drill/eval/results_ape.csv",
+        "drill/test_session/ground_truth/000000/scene_gt.json"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir / "demo" / file)) << file;
+  }
+  const std::string model_before =
+      io::ReadFileToString(dir / "demo" / "drill" / "model" / "train_summary.json");
+  const RunResult again = RunCli(args + " --json");
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_EQ(io::ReadFileToString(dir / "demo" / "drill" / "model" / "train_summary.json"),
+            model_before)
+      << "the finished training was run again";
+  EXPECT_EQ(nlohmann::json::parse(again.out).at("drill").at("evaluated_instances"), 6);
+  // A typo in an object name is a one-line user error.
+  const RunResult typo = RunCli("demo --out " + (dir / "typo").string() + " --objects dril");
+  EXPECT_EQ(typo.exit_code, 1);
+  EXPECT_THAT(typo.err, HasSubstr("dril"));
+}
+
 }  // namespace
 }  // namespace graspose
