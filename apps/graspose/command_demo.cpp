@@ -25,7 +25,6 @@
 #include "graspose/rigid/board.h"
 #include "graspose/rigid/capture.h"
 #include "graspose/rigid/pose_eval.h"
-#include "graspose/rigid/pose_overlay.h"
 #include "graspose/rigid/sim_capture.h"
 
 namespace graspose::app {
@@ -213,16 +212,9 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
           estimator, split, {},
           [&](const rigid::BopImageResult& image) {
             if (seen++ % every != 0 || !image.estimate->has_value()) return;
-            cv::Mat overlay = image.image->clone();
-            rigid::PoseOverlayItem item;
-            item.X_CO = (*image.estimate)->pose.X_CO;
-            item.box_O = object.Box();
-            item.detection_box = (*image.estimate)->pose.box;
-            item.grasps = rigid::GraspPosesInFrame(object, item.X_CO);
-            item.label = name;
-            rigid::DrawPoseOverlay(overlay, *image.camera, item);
-            io::WriteImage(dir / "eval" / "overlays" / (io::BopIdString(image.image_id) + ".jpg"),
-                           overlay);
+            io::WriteImage(
+                dir / "eval" / "overlays" / (io::BopIdString(image.image_id) + ".jpg"),
+                rigid::DrawApeEstimate(*image.image, *image.camera, object, **image.estimate));
           },
           progress);
       rigid::WriteBopResultsCsv(dir / "eval" / "results_ape.csv", predictions);

@@ -23,7 +23,6 @@
 #include "graspose/io/json_config.h"
 #include "graspose/rigid/ape_estimator.h"
 #include "graspose/rigid/pose_eval.h"
-#include "graspose/rigid/pose_overlay.h"
 
 namespace graspose::app {
 namespace {
@@ -126,19 +125,8 @@ json FrameJson(const std::string& name, int64_t index,
 cv::Mat DrawOverlay(const cv::Mat& image, const camera::PinholeCamera& camera,
                     const std::optional<rigid::ApeEstimate>& estimate, double min_score,
                     const rigid::ObjectConfig& object) {
-  cv::Mat overlay = image.clone();
-  if (!estimate.has_value() || estimate->pose.score < min_score) return overlay;
-  rigid::PoseOverlayItem item;
-  item.X_CO = estimate->pose.X_CO;
-  item.box_O = object.Box();
-  item.detection_box = estimate->pose.box;
-  item.grasps = rigid::GraspPosesInFrame(object, estimate->pose.X_CO);
-  std::ostringstream label;
-  label.precision(2);
-  label << object.name << " " << std::fixed << estimate->pose.score;
-  item.label = label.str();
-  rigid::DrawPoseOverlay(overlay, camera, item);
-  return overlay;
+  if (!estimate.has_value() || estimate->pose.score < min_score) return image.clone();
+  return rigid::DrawApeEstimate(image, camera, object, *estimate);
 }
 
 // Streams JSON lines into <out>/predictions.jsonl (written as a .partial file, renamed when

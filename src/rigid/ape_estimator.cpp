@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 
 #include "graspose/core/error.h"
 #include "graspose/core/log.h"
@@ -20,6 +21,7 @@
 #include "graspose/learn/torch_setup.h"
 #include "graspose/rigid/ape_data.h"
 #include "graspose/rigid/ape_network.h"
+#include "graspose/rigid/pose_overlay.h"
 
 namespace graspose::rigid {
 namespace {
@@ -28,11 +30,6 @@ namespace fs = std::filesystem;
 
 double SecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
-
-// Stride-4 heatmap pixels -> input pixels (pixels as areas).
-Eigen::Vector2d FromHeatmapPixels(double x, double y) {
-  return Eigen::Vector2d((x + 0.5) * 4.0 - 0.5, (y + 0.5) * 4.0 - 0.5);
 }
 
 }  // namespace
@@ -87,28 +84,17 @@ std::optional<Detection> ApeEstimator::Detect(const cv::Mat& image_bgr) {
   const cv::Rect whole(0, 0, image_bgr.cols, image_bgr.rows);
   const cv::Mat input = ResizeRegion(image_bgr, whole, size, false);
   torch::NoGradGuard no_grad;
-  const torch::Tensor output =
-      state_->network->ForwardDetector(ImagesToTensor({input}, state_->device)).back().cpu();
-  const learn::HeatmapPeaks peaks = learn::FindHeatmapPeaks(output.narrow(1, 0, 1));
-  const double px = peaks.xy[0][0][0].item<double>();
-  const double py = peaks.xy[0][0][1].item<double>();
-  const double value = peaks.value[0][0].item<double>();
-  const int64_t cell_x = std::clamp<int64_t>(std::lround(px), 0, output.size(3) - 1);
-  const int64_t cell_y = std::clamp<int64_t>(std::lround(py), 0, output.size(2) - 1);
-  // The detector always proposes its best box (its score says how sure it is); a size the
-  // network got wrong is kept within [1/64, 1] of the image.
-  const double width_fraction =
-      std::clamp(output[0][1][cell_y][cell_x].item<double>(), 1.0 / 64.0, 1.0);
-  const double height_fraction =
-      std::clamp(output[0][2][cell_y][cell_x].item<double>(), 1.0 / 64.0, 1.0);
-  if (!std::isfinite(px) || !std::isfinite(py)) return std::nullopt;
-  const Eigen::Vector2d centre = RegionToImage(FromHeatmapPixels(px, py), whole, size);
-  const double width = width_fraction * image_bgr.cols;
-  const double height = height_fraction * image_bgr.rows;
+  const DetectorBox proposed = DecodeDetectorBoxes(
+      state_->network->ForwardDetector(ImagesToTensor({input}, state_->device)).back(), config)[0];
+  if (!proposed.valid) return std::nullopt;
+  // Detector-input pixels -> image pixels (the input is the whole image, resized).
+  const Eigen::Vector2d a =
+      RegionToImage(Eigen::Vector2d(proposed.box.x_min, proposed.box.y_min), whole, size);
+  const Eigen::Vector2d b =
+      RegionToImage(Eigen::Vector2d(proposed.box.x_max, proposed.box.y_max), whole, size);
   Detection detection;
-  detection.box = geometry::Box2{centre.x() - 0.5 * width, centre.y() - 0.5 * height,
-                                 centre.x() + 0.5 * width, centre.y() + 0.5 * height};
-  detection.score = std::clamp(value, 0.0, 1.0);
+  detection.box = geometry::Box2{a.x(), a.y(), b.x(), b.y()};
+  detection.score = std::clamp(proposed.peak, 0.0, 1.0);
   return detection;
 }
 
@@ -142,7 +128,7 @@ ApeEstimate ApeEstimator::EstimateFromBox(const cv::Mat& image_bgr,
 
   ApeEstimate estimate;
   const Eigen::Vector2d in_crop =
-      FromHeatmapPixels(peak[0][0].item<double>(), peak[0][1].item<double>());
+      HeatmapToInputPixels(Eigen::Vector2d(peak[0][0].item<double>(), peak[0][1].item<double>()));
   estimate.centre_px = window.CropToImage(in_crop, size);
   const double normalised = depth[0].item<double>();
   // A non-positive depth cannot be turned into a pose; keep it tiny and positive so the pose
@@ -185,6 +171,21 @@ std::vector<io::PoseEstimate> ApeEstimator::Estimate(const cv::Mat& image_bgr,
   std::optional<ApeEstimate> estimate = EstimateFull(image_bgr, camera, nullptr);
   if (!estimate.has_value()) return {};
   return {estimate->pose};
+}
+
+cv::Mat DrawApeEstimate(const cv::Mat& image_bgr, const camera::PinholeCamera& camera,
+                        const ObjectConfig& object, const ApeEstimate& estimate) {
+  cv::Mat overlay = image_bgr.clone();
+  PoseOverlayItem item;
+  item.X_CO = estimate.pose.X_CO;
+  item.box_O = object.Box();
+  item.detection_box = estimate.pose.box;
+  item.grasps = GraspPosesInFrame(object, estimate.pose.X_CO);
+  char score[32];
+  std::snprintf(score, sizeof(score), " %.2f", estimate.pose.score);
+  item.label = object.name + score;
+  DrawPoseOverlay(overlay, camera, item);
+  return overlay;
 }
 
 std::vector<PosePrediction> PredictBopSplit(

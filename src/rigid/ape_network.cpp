@@ -4,6 +4,8 @@
 #include <torch/nn/functional/loss.h>
 #include <torch/nn/functional/upsampling.h>
 
+#include <algorithm>
+#include <cmath>
 #include <string>
 
 #include "graspose/core/error.h"
@@ -38,12 +40,43 @@ torch::Tensor Vector2Tensor(const std::vector<Eigen::Vector2d>& values) {
   return out;
 }
 
-// Pixel coordinates of an image -> those of its stride-4 heatmap (pixels as areas).
-Eigen::Vector2d ToHeatmapPixels(const Eigen::Vector2d& xy) {
+}  // namespace
+
+Eigen::Vector2d InputToHeatmapPixels(const Eigen::Vector2d& xy) {
   return (xy + Eigen::Vector2d::Constant(0.5)) / 4.0 - Eigen::Vector2d::Constant(0.5);
 }
 
-}  // namespace
+Eigen::Vector2d HeatmapToInputPixels(const Eigen::Vector2d& xy) {
+  return (xy + Eigen::Vector2d::Constant(0.5)) * 4.0 - Eigen::Vector2d::Constant(0.5);
+}
+
+std::vector<DetectorBox> DecodeDetectorBoxes(const torch::Tensor& output,
+                                             const ApeNetworkConfig& config) {
+  const torch::Tensor maps = output.detach().cpu().to(torch::kFloat64);
+  const learn::HeatmapPeaks peaks = learn::FindHeatmapPeaks(maps.narrow(1, 0, 1));
+  auto xy = peaks.xy.accessor<double, 3>();
+  auto value = peaks.value.accessor<double, 2>();
+  auto m = maps.accessor<double, 4>();
+  std::vector<DetectorBox> boxes(static_cast<size_t>(maps.size(0)));
+  for (int64_t i = 0; i < maps.size(0); ++i) {
+    DetectorBox& out = boxes[static_cast<size_t>(i)];
+    const double px = xy[i][0][0];
+    const double py = xy[i][0][1];
+    out.peak = value[i][0];
+    out.valid = std::isfinite(px) && std::isfinite(py);
+    if (!out.valid) continue;
+    const int64_t cx = std::clamp<int64_t>(std::lround(px), 0, maps.size(3) - 1);
+    const int64_t cy = std::clamp<int64_t>(std::lround(py), 0, maps.size(2) - 1);
+    // The detector always proposes its best box (the peak says how sure it is); a size the
+    // network got wrong is kept within [1/64, 1] of the input.
+    const double width = std::clamp(m[i][1][cy][cx], 1.0 / 64.0, 1.0) * config.detector_width_px;
+    const double height = std::clamp(m[i][2][cy][cx], 1.0 / 64.0, 1.0) * config.detector_height_px;
+    const Eigen::Vector2d centre = HeatmapToInputPixels(Eigen::Vector2d(px, py));
+    out.box = geometry::Box2{centre.x() - 0.5 * width, centre.y() - 0.5 * height,
+                             centre.x() + 0.5 * width, centre.y() + 0.5 * height};
+  }
+  return boxes;
+}
 
 torch::Tensor ImagesToTensor(const std::vector<cv::Mat>& images_bgr, const c10::Device& device) {
   GRASPOSE_CHECK_ARG(!images_bgr.empty(), "ImagesToTensor: no images");
@@ -125,11 +158,11 @@ ApeBatch CollateApeSamples(const std::vector<ApeSample>& samples, const ApeNetwo
     detector_images.push_back(sample.detector_image);
     crops.push_back(sample.crop);
     rotation_crops.push_back(sample.rotation_crop);
-    detector_centres.push_back(ToHeatmapPixels(sample.detector_centre_px));
+    detector_centres.push_back(InputToHeatmapPixels(sample.detector_centre_px));
     detector_sizes.push_back(
         Eigen::Vector2d(sample.detector_size_px.x() / config.detector_width_px,
                         sample.detector_size_px.y() / config.detector_height_px));
-    origins.push_back(ToHeatmapPixels(sample.origin_in_crop_px));
+    origins.push_back(InputToHeatmapPixels(sample.origin_in_crop_px));
     d[i] = static_cast<float>(sample.normalised_depth);
     for (int row = 0; row < 3; ++row) {
       for (int col = 0; col < 3; ++col) {
@@ -173,6 +206,7 @@ ApeLosses ComputeApeLosses(ApeNetworkImpl& network, const ApeBatch& batch,
       loss = loss + kBoxSizeWeight * F::l1_loss(at_centre, batch.detector_sizes);
     }
     losses.detector = loss;
+    losses.detector_output = outputs.back().detach();
   }
 
   // Position heatmaps, depth from the final heatmap, rotation.

@@ -140,9 +140,8 @@ ApeValidation Validate(ApeNetworkImpl& network, const ValidationSet& set, const 
     const ApeLosses losses = ComputeApeLosses(network, batch, config.loss);
     const int64_t n = batch.size();
     result.loss += losses.total.item<double>() * static_cast<double>(n);
-    // Detector boxes.
-    const torch::Tensor detector = network.ForwardDetector(batch.detector_images).back().cpu();
-    const learn::HeatmapPeaks peaks = learn::FindHeatmapPeaks(detector.narrow(1, 0, 1));
+    // Detector boxes (detector-input pixels).
+    const std::vector<DetectorBox> boxes = DecodeDetectorBoxes(losses.detector_output, net);
     const torch::Tensor centres = set.batches[b].detector_centres;
     const torch::Tensor sizes = set.batches[b].detector_sizes;
     // Position and rotation.
@@ -151,26 +150,21 @@ ApeValidation Validate(ApeNetworkImpl& network, const ValidationSet& set, const 
     const torch::Tensor angles =
         learn::GeodesicAngles(losses.predicted_rotations, batch.rotations).cpu();
     for (int64_t i = 0; i < n; ++i) {
-      const double px = peaks.xy[i][0][0].item<double>();
-      const double py = peaks.xy[i][0][1].item<double>();
-      const int64_t cx = std::clamp<int64_t>(std::lround(px), 0, detector.size(3) - 1);
-      const int64_t cy = std::clamp<int64_t>(std::lround(py), 0, detector.size(2) - 1);
-      const double w = detector[i][1][cy][cx].item<double>() * net.detector_width_px / 4.0;
-      const double h = detector[i][2][cy][cx].item<double>() * net.detector_height_px / 4.0;
-      const double tw = sizes[i][0].item<double>() * net.detector_width_px / 4.0;
-      const double th = sizes[i][1].item<double>() * net.detector_height_px / 4.0;
-      const double tx = centres[i][0].item<double>();
-      const double ty = centres[i][1].item<double>();
-      const geometry::Box2 predicted{px - w / 2, py - h / 2, px + w / 2, py + h / 2};
-      const geometry::Box2 truth{tx - tw / 2, ty - th / 2, tx + tw / 2, ty + th / 2};
+      const Eigen::Vector2d centre = HeatmapToInputPixels(
+          Eigen::Vector2d(centres[i][0].item<double>(), centres[i][1].item<double>()));
+      const double tw = sizes[i][0].item<double>() * net.detector_width_px;
+      const double th = sizes[i][1].item<double>() * net.detector_height_px;
+      const geometry::Box2 truth{centre.x() - tw / 2, centre.y() - th / 2, centre.x() + tw / 2,
+                                 centre.y() + th / 2};
+      const geometry::Box2& predicted = boxes[static_cast<size_t>(i)].box;
       result.detector_iou += predicted.IoU(truth);
 
       const ApeImageRecord& record =
           sampler.records()[static_cast<size_t>(set.indices[b][static_cast<size_t>(i)])];
       const CropWindow& window = set.windows[b][static_cast<size_t>(i)];
       const camera::PinholeCamera camera(record.intrinsics);
-      const Eigen::Vector2d in_crop((position_peaks[i][0].item<double>() + 0.5) * 4.0 - 0.5,
-                                    (position_peaks[i][1].item<double>() + 0.5) * 4.0 - 0.5);
+      const Eigen::Vector2d in_crop = HeatmapToInputPixels(Eigen::Vector2d(
+          position_peaks[i][0].item<double>(), position_peaks[i][1].item<double>()));
       const double tz = std::max(1e-3, DepthFromNormalised(depths[i].item<double>(), window,
                                                            record.intrinsics, diameter_m));
       const Eigen::Vector3d t =
@@ -361,6 +355,7 @@ ApeTrainSummary TrainApe(const std::vector<fs::path>& train_splits, const Object
       });
   const int64_t batches_per_epoch = loader.batches_per_epoch();
 
+  bool have_checkpoint = resume;
   auto save_checkpoint = [&](int64_t at_step, double time_s) {
     learn::CheckpointManifest manifest =
         MakeManifest(config, object, diameter_m, fingerprint, at_step, at_step / batches_per_epoch);
@@ -370,6 +365,7 @@ ApeTrainSummary TrainApe(const std::vector<fs::path>& train_splits, const Object
     manifest.metrics["early_evaluations_since_best"] = state["evaluations_since_best"];
     manifest.metrics["train_time_s"] = time_s;
     learn::SaveCheckpoint(checkpoint_dir, *network, &optimizer, manifest);
+    have_checkpoint = true;
   };
 
   core::ProgressBar bar("training", config.steps, progress);
@@ -395,8 +391,7 @@ ApeTrainSummary TrainApe(const std::vector<fs::path>& train_splits, const Object
     GRASPOSE_CHECK_INTERNAL(batch.has_value(), "the data loader ended epoch " << epoch << " early");
     const double learning_rate = schedule.At(step);
     learn::SetLearningRate(optimizer, learning_rate);
-    const fs::path last_good =
-        learn::CheckpointExists(checkpoint_dir) ? checkpoint_dir : fs::path();
+    const fs::path last_good = have_checkpoint ? checkpoint_dir : fs::path();
     ApeLosses losses;
     try {
       losses = ComputeApeLosses(*network, batch->To(runtime.device), config.loss);

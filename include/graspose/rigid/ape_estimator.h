@@ -124,6 +124,11 @@ class ApeLearnedDetector : public Detector {
   ApeEstimator* estimator_;
 };
 
+/// `image_bgr` with `estimate` drawn on it (DrawPoseOverlay: the object's 3D box, axes,
+/// detection box, grasps and a "name score" label).
+cv::Mat DrawApeEstimate(const cv::Mat& image_bgr, const camera::PinholeCamera& camera,
+                        const ObjectConfig& object, const ApeEstimate& estimate);
+
 /// How PredictBopSplit runs.
 struct BopPredictOptions {
   /// Stop after this many images (0: all).

@@ -13,6 +13,7 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
+#include "graspose/geometry/box.h"
 #include "graspose/learn/hourglass.h"
 #include "graspose/learn/resnet.h"
 #include "graspose/rigid/ape_config.h"
@@ -24,6 +25,26 @@ namespace graspose::rigid {
 /// Throws std::invalid_argument naming the index of an image of another type or size, or for
 /// an empty list.
 torch::Tensor ImagesToTensor(const std::vector<cv::Mat>& images_bgr, const c10::Device& device);
+
+/// Pixel coordinates of an input image -> those of its stride-4 heatmap (pixels as areas:
+/// (xy + 0.5) / 4 - 0.5), and back.
+Eigen::Vector2d InputToHeatmapPixels(const Eigen::Vector2d& xy);
+Eigen::Vector2d HeatmapToInputPixels(const Eigen::Vector2d& xy);
+
+/// One box the detector proposes, in detector-input pixels.
+struct DetectorBox {
+  /// Centred on the centre heatmap's sub-pixel peak, with the width and height read at the
+  /// peak's cell (fractions of the detector input, kept within [1/64, 1]).
+  geometry::Box2 box;
+  /// The peak's raw heatmap value.
+  double peak = 0.0;
+  /// False when the peak is not finite (a diverged network).
+  bool valid = false;
+};
+
+/// Decodes a detector output [B, 3, h, w] (one stack, any device) into one box per sample.
+std::vector<DetectorBox> DecodeDetectorBoxes(const torch::Tensor& output,
+                                             const ApeNetworkConfig& config);
 
 /// The four networks. Module names: "detector", "position", "depth", "rotation".
 class ApeNetworkImpl : public torch::nn::Module {
@@ -84,6 +105,8 @@ struct ApeLosses {
   torch::Tensor depth;     ///< MSE of the normalised depth
   torch::Tensor rotation;  ///< mean geodesic angle (rad)
   torch::Tensor total;     ///< alpha position + beta depth + gamma rotation + delta detector
+  /// The detector's last stack [B, 3, Hd / 4, Wd / 4] (detached).
+  torch::Tensor detector_output;
   /// The last stack's position heatmaps [B, 1, S / 4, S / 4] and the rotations [B, 3, 3].
   torch::Tensor position_heatmaps;
   torch::Tensor predicted_rotations;
