@@ -103,7 +103,7 @@ std::vector<NetworkCase> MakeCases() {
   depth.depth = 18;
   depth.input_channels = 4;
   depth.base_width = 16;
-  depth.num_outputs = 1;
+  depth.num_outputs = 5;
   add_resnet("depth", depth, {4, 64, 64});
   learn::ResNetConfig rotation;
   rotation.depth = 18;

@@ -199,7 +199,7 @@ def make_cases():
                                 num_heatmaps=3)
     position = StackedHourglass(input_channels=3, stacks=2, depth=3, channels=32, residuals=1,
                                 num_heatmaps=1)
-    depth = ResNet(input_channels=4, base_width=16, num_outputs=1)
+    depth = ResNet(input_channels=4, base_width=16, num_outputs=5)
     rotation = ResNet(input_channels=3, base_width=16, num_outputs=9)
     return [
         ("detector", detector, (3, 96, 128), detector),

@@ -84,10 +84,13 @@ void ApeNetworkConfig::ValidateOrThrow() const {
                      kWhere << "position.input_channels (" << position.input_channels
                             << ") must be 3 and position.num_heatmaps (" << position.num_heatmaps
                             << ") must be 1");
-  GRASPOSE_CHECK_ARG(depth.input_channels == 4 && depth.num_outputs == 1,
-                     kWhere << "depth.input_channels (" << depth.input_channels
-                            << ") must be 4 (crop + heatmap) and depth.num_outputs ("
-                            << depth.num_outputs << ") must be 1");
+  GRASPOSE_CHECK_ARG(
+      depth.input_channels == 4 && (depth.num_outputs == 1 || depth.num_outputs == 5),
+      kWhere << "depth.input_channels (" << depth.input_channels
+             << ") must be 4 (crop + heatmap) and depth.num_outputs (" << depth.num_outputs
+             << ") must be 1 (depth) or 5 (depth and box)");
+  GRASPOSE_CHECK_ARG(box_refinements >= 0 && box_refinements <= 3,
+                     kWhere << "box_refinements (" << box_refinements << ") must lie in [0, 3]");
   GRASPOSE_CHECK_ARG(rotation.input_channels == 3 && rotation.num_outputs == 9,
                      kWhere << "rotation.input_channels (" << rotation.input_channels
                             << ") must be 3 and rotation.num_outputs (" << rotation.num_outputs
@@ -115,7 +118,7 @@ ApeNetworkConfig ApeNetworkPreset(const std::string& preset) {
   config.position.num_heatmaps = 1;
   config.position.residuals_per_level = 1;
   config.depth.input_channels = 4;
-  config.depth.num_outputs = 1;
+  config.depth.num_outputs = 5;
   config.rotation.input_channels = 3;
   config.rotation.num_outputs = 9;
   if (preset == "cpu") {
@@ -168,6 +171,7 @@ json ToJson(const ApeNetworkConfig& config) {
           {"mask_outside_box", config.mask_outside_box},
           {"position", learn::ToJson(config.position)},
           {"depth", learn::ToJson(config.depth)},
+          {"box_refinements", config.box_refinements},
           {"rotation", learn::ToJson(config.rotation)},
           {"rotation_frame", RotationFrameName(config.rotation_frame)},
           {"heatmap_sigma", config.heatmap_sigma}};
@@ -188,6 +192,7 @@ ApeNetworkConfig ApeNetworkConfigFromJson(const json& document, const std::strin
   config.position =
       learn::HourglassConfigFromJson(fields.RequiredValue("position"), source + ": position");
   config.depth = learn::ResNetConfigFromJson(fields.RequiredValue("depth"), source + ": depth");
+  fields.ReadIfPresent("box_refinements", &config.box_refinements);
   config.rotation =
       learn::ResNetConfigFromJson(fields.RequiredValue("rotation"), source + ": rotation");
   io::ReadParsedIfPresent(fields, "rotation_frame", ParseRotationFrame, &config.rotation_frame);
@@ -201,21 +206,22 @@ ApeNetworkConfig ApeNetworkConfigFromJson(const json& document, const std::strin
 
 void ApeLossWeights::ValidateOrThrow() const {
   const std::pair<const char*, double> weights[] = {
-      {"alpha", alpha}, {"beta", beta}, {"gamma", gamma}, {"delta", delta}};
+      {"alpha", alpha}, {"beta", beta}, {"gamma", gamma}, {"delta", delta}, {"epsilon", epsilon}};
   double sum = 0.0;
   for (const auto& [name, value] : weights) {
     GRASPOSE_CHECK_ARG(std::isfinite(value) && value >= 0.0,
                        "ApeLossWeights: " << name << " (" << value << ") must be finite and >= 0");
     sum += value;
   }
-  GRASPOSE_CHECK_ARG(sum > 0.0, "ApeLossWeights: alpha, beta, gamma and delta are all 0");
+  GRASPOSE_CHECK_ARG(sum > 0.0, "ApeLossWeights: alpha, beta, gamma, delta and epsilon are all 0");
 }
 
 json ToJson(const ApeLossWeights& weights) {
   return {{"alpha", weights.alpha},
           {"beta", weights.beta},
           {"gamma", weights.gamma},
-          {"delta", weights.delta}};
+          {"delta", weights.delta},
+          {"epsilon", weights.epsilon}};
 }
 
 ApeLossWeights ApeLossWeightsFromJson(const json& document, const std::string& source) {
@@ -225,6 +231,7 @@ ApeLossWeights ApeLossWeightsFromJson(const json& document, const std::string& s
   fields.ReadIfPresent("beta", &weights.beta);
   fields.ReadIfPresent("gamma", &weights.gamma);
   fields.ReadIfPresent("delta", &weights.delta);
+  fields.ReadIfPresent("epsilon", &weights.epsilon);
   fields.RejectUnknownKeys();
   io::ValidateConfigFrom(weights, source);
   return weights;

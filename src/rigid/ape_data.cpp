@@ -94,6 +94,24 @@ Eigen::Vector2d CropWindow::CropToImage(const Eigen::Vector2d& crop_px, int crop
   return corner + (crop_px + Eigen::Vector2d::Constant(0.5)) * scale;
 }
 
+geometry::Box2 CropWindow::BoxToCrop(const geometry::Box2& image_box, int crop_size) const {
+  const Eigen::Vector2d half = Eigen::Vector2d::Constant(0.5);
+  const Eigen::Vector2d a =
+      ImageToCrop(Eigen::Vector2d(image_box.x_min, image_box.y_min) - half, crop_size) + half;
+  const Eigen::Vector2d b =
+      ImageToCrop(Eigen::Vector2d(image_box.x_max, image_box.y_max) - half, crop_size) + half;
+  return geometry::Box2{a.x(), a.y(), b.x(), b.y()};
+}
+
+geometry::Box2 CropWindow::BoxToImage(const geometry::Box2& crop_box, int crop_size) const {
+  const Eigen::Vector2d half = Eigen::Vector2d::Constant(0.5);
+  const Eigen::Vector2d a =
+      CropToImage(Eigen::Vector2d(crop_box.x_min, crop_box.y_min) - half, crop_size) + half;
+  const Eigen::Vector2d b =
+      CropToImage(Eigen::Vector2d(crop_box.x_max, crop_box.y_max) - half, crop_size) + half;
+  return geometry::Box2{a.x(), a.y(), b.x(), b.y()};
+}
+
 CropWindow CropAroundBox(const geometry::Box2& box, double context) {
   GRASPOSE_CHECK_ARG(!box.IsEmpty(), "CropAroundBox: the box is empty");
   GRASPOSE_CHECK_ARG(std::isfinite(context) && context > 0.0,
@@ -148,10 +166,8 @@ cv::Mat CropImage(const cv::Mat& image, const CropWindow& window, int crop_size,
 }
 
 cv::Mat MaskOutsideBox(const cv::Mat& crop, const CropWindow& window, const geometry::Box2& box) {
-  const Eigen::Vector2d a = window.ImageToCrop(Eigen::Vector2d(box.x_min, box.y_min), crop.cols);
-  const Eigen::Vector2d b = window.ImageToCrop(Eigen::Vector2d(box.x_max, box.y_max), crop.cols);
   cv::Mat masked = cv::Mat::zeros(crop.size(), crop.type());
-  crop.copyTo(masked, ToBoxMask(crop.size(), geometry::Box2{a.x(), a.y(), b.x(), b.y()}));
+  crop.copyTo(masked, ToBoxMask(crop.size(), window.BoxToCrop(box, crop.cols)));
   return masked;
 }
 
@@ -459,8 +475,8 @@ ApeSample ApeSampler::Make(int64_t index, core::Rng& rng) const {
   sample.window = window;
   const int size = net.crop_size_px;
   cv::Mat crop = CropImage(image, window, size, false);
+  const cv::Mat crop_mask = CropImage(mask, window, size, true);
   if (blend) {
-    const cv::Mat crop_mask = CropImage(mask, window, size, true);
     crop = BlendOnto(crop, crop_mask, s.backgrounds, data.blend,
                      data.blend.mask_dilation_px * size / window.side_px, rng);
   }
@@ -468,14 +484,7 @@ ApeSample ApeSampler::Make(int64_t index, core::Rng& rng) const {
   Eigen::Vector2d origin_in_crop = window.ImageToCrop(*origin_px, size);
   Eigen::Matrix3d rotation_target =
       RotationTarget(net.rotation_frame, record.X_CO.rotation(), camera, window.centre_px);
-  geometry::Box2 box_in_crop;
-  {
-    const Eigen::Vector2d a =
-        window.ImageToCrop(Eigen::Vector2d(record.box.x_min, record.box.y_min), size);
-    const Eigen::Vector2d b =
-        window.ImageToCrop(Eigen::Vector2d(record.box.x_max, record.box.y_max), size);
-    box_in_crop = geometry::Box2{a.x(), a.y(), b.x(), b.y()};
-  }
+  geometry::Box2 box_in_crop = window.BoxToCrop(record.box, size);
   if (s.training && data.crop_rotation_deg > 0.0 &&
       net.rotation_frame == RotationFrame::kViewingRay) {
     // Roll about the viewing ray: crop point p (about the centre) moves to M p with
@@ -495,7 +504,17 @@ ApeSample ApeSampler::Make(int64_t index, core::Rng& rng) const {
     corners << box_in_crop.x_min, box_in_crop.x_max, box_in_crop.x_max, box_in_crop.x_min,
         box_in_crop.y_min, box_in_crop.y_min, box_in_crop.y_max, box_in_crop.y_max;
     for (int i = 0; i < 4; ++i) corners.col(i) = turn(corners.col(i));
-    box_in_crop = geometry::Box2::Bound(corners);
+    // The box of the rolled view is that of the rolled object region (for a capture's box-hull
+    // mask, of the rolled 3D box), not the bound of the rolled box's corners, which is larger.
+    cv::Mat rolled_mask;
+    cv::warpAffine(crop_mask, rolled_mask, M, crop_mask.size(), cv::INTER_NEAREST,
+                   cv::BORDER_CONSTANT, cv::Scalar(0));
+    const cv::Rect region = cv::boundingRect(rolled_mask);
+    box_in_crop = region.area() > 0
+                      ? geometry::Box2{static_cast<double>(region.x), static_cast<double>(region.y),
+                                       static_cast<double>(region.x + region.width),
+                                       static_cast<double>(region.y + region.height)}
+                      : geometry::Box2::Bound(corners);
     Eigen::Matrix3d Rz = Eigen::Matrix3d::Identity();
     Rz(0, 0) = c;
     Rz(0, 1) = sn;
@@ -511,6 +530,7 @@ ApeSample ApeSampler::Make(int64_t index, core::Rng& rng) const {
     sample.rotation_crop = crop;
   }
   sample.origin_in_crop_px = origin_in_crop;
+  sample.box_in_crop = box_in_crop;
   sample.normalised_depth =
       NormalisedDepth(record.X_CO.translation().z(), window, record.intrinsics, s.diameter_m);
   sample.rotation_target = rotation_target;

@@ -112,14 +112,29 @@ ApeEstimate ApeEstimator::EstimateFromBox(const cv::Mat& image_bgr,
   GRASPOSE_CHECK_ARG(!detection.box.IsEmpty(), "ApeEstimator: the detection box is empty");
   const ApeNetworkConfig& config = state_->network_config;
   const int size = config.crop_size_px;
-  const CropWindow window = RoundToPixels(CropAroundBox(detection.box, config.crop_context));
-  const cv::Mat crop = CropImage(image_bgr, window, size, false);
-  const cv::Mat rotation_crop =
-      config.mask_outside_box ? MaskOutsideBox(crop, window, detection.box) : crop;
+  // With box outputs, the depth network reads the box off the crop, finer than the detector
+  // does off the whole image; the crop is cut again around it box_refinements times.
+  const bool reads_box = config.depth.num_outputs == 5;
+  const int passes = 1 + (reads_box ? config.box_refinements : 0);
   torch::NoGradGuard no_grad;
-  const torch::Tensor crops = ImagesToTensor({crop}, state_->device);
-  const torch::Tensor heatmap = state_->network->ForwardPosition(crops).back();
-  const torch::Tensor depth = state_->network->ForwardDepth(crops, heatmap).cpu();
+  geometry::Box2 box = detection.box;
+  CropWindow window;
+  cv::Mat crop;
+  torch::Tensor heatmap;
+  torch::Tensor depth;
+  for (int pass = 0; pass < passes; ++pass) {
+    window = RoundToPixels(CropAroundBox(box, config.crop_context));
+    crop = CropImage(image_bgr, window, size, false);
+    const torch::Tensor crops = ImagesToTensor({crop}, state_->device);
+    heatmap = state_->network->ForwardPosition(crops).back();
+    depth = state_->network->ForwardDepth(crops, heatmap).cpu().to(torch::kFloat64);
+    if (!reads_box) break;
+    const Eigen::Vector4d encoded(depth[0][1].item<double>(), depth[0][2].item<double>(),
+                                  depth[0][3].item<double>(), depth[0][4].item<double>());
+    if (!encoded.allFinite()) break;
+    box = window.BoxToImage(DecodeCropBox(encoded, size), size);
+  }
+  const cv::Mat rotation_crop = config.mask_outside_box ? MaskOutsideBox(crop, window, box) : crop;
   const torch::Tensor R =
       state_->network->ForwardRotation(ImagesToTensor({rotation_crop}, state_->device))
           .cpu()
@@ -130,7 +145,7 @@ ApeEstimate ApeEstimator::EstimateFromBox(const cv::Mat& image_bgr,
   const Eigen::Vector2d in_crop =
       HeatmapToInputPixels(Eigen::Vector2d(peak[0][0].item<double>(), peak[0][1].item<double>()));
   estimate.centre_px = window.CropToImage(in_crop, size);
-  const double normalised = depth[0].item<double>();
+  const double normalised = depth[0][0].item<double>();
   // A non-positive depth cannot be turned into a pose; keep it tiny and positive so the pose
   // is reported (and fails every metric) instead of throwing.
   estimate.tz_m = std::max(
@@ -145,7 +160,7 @@ ApeEstimate ApeEstimator::EstimateFromBox(const cv::Mat& image_bgr,
   const Eigen::Vector3d t_CO = camera.PositionFromCentreAndDepth(estimate.centre_px, estimate.tz_m);
   estimate.pose.obj_id = state_->object.obj_id;
   estimate.pose.X_CO = geometry::RigidTransform::FromProjectedRotation(R_CO, t_CO);
-  estimate.pose.box = detection.box;
+  estimate.pose.box = box;
   estimate.pose.score = detection.score;
   estimate.pose_time_s = SecondsSince(start);
   estimate.total_time_s = estimate.pose_time_s;

@@ -100,6 +100,22 @@ torch::Tensor ImagesToTensor(const std::vector<cv::Mat>& images_bgr, const c10::
   return (rgb / 255.0 - 0.5) / 0.25;
 }
 
+Eigen::Vector4d EncodeCropBox(const geometry::Box2& box_in_crop, int crop_size) {
+  const double side = static_cast<double>(crop_size);
+  return Eigen::Vector4d((0.5 * (box_in_crop.x_min + box_in_crop.x_max) - 0.5 * side) / side,
+                         (0.5 * (box_in_crop.y_min + box_in_crop.y_max) - 0.5 * side) / side,
+                         box_in_crop.Width() / side, box_in_crop.Height() / side);
+}
+
+geometry::Box2 DecodeCropBox(const Eigen::Vector4d& encoded, int crop_size) {
+  const double side = static_cast<double>(crop_size);
+  const double cx = (encoded[0] + 0.5) * side;
+  const double cy = (encoded[1] + 0.5) * side;
+  const double w = std::max(encoded[2], 1.0 / 64.0) * side;
+  const double h = std::max(encoded[3], 1.0 / 64.0) * side;
+  return geometry::Box2{cx - 0.5 * w, cy - 0.5 * h, cx + 0.5 * w, cy + 0.5 * h};
+}
+
 ApeNetworkImpl::ApeNetworkImpl(const ApeNetworkConfig& config) : config_(config) {
   config_.ValidateOrThrow();
   detector_ = register_module("detector", learn::StackedHourglass(config_.detector));
@@ -123,7 +139,7 @@ torch::Tensor ApeNetworkImpl::ForwardDepth(const torch::Tensor& crops,
                                   .size(std::vector<int64_t>{crops.size(2), crops.size(3)})
                                   .mode(torch::kBilinear)
                                   .align_corners(false));
-  return depth_->forward(torch::cat({crops, up}, 1)).squeeze(1);
+  return depth_->forward(torch::cat({crops, up}, 1));
 }
 
 torch::Tensor ApeNetworkImpl::ForwardRotation(const torch::Tensor& rotation_crops) {
@@ -139,6 +155,7 @@ ApeBatch ApeBatch::To(const c10::Device& device) const {
   out.rotation_crops = rotation_crops.to(device);
   out.origin_centres = origin_centres.to(device);
   out.depths = depths.to(device);
+  out.boxes = boxes.to(device);
   out.rotations = rotations.to(device);
   return out;
 }
@@ -151,7 +168,9 @@ ApeBatch CollateApeSamples(const std::vector<ApeSample>& samples, const ApeNetwo
   const int64_t batch = static_cast<int64_t>(samples.size());
   torch::Tensor depths = torch::empty({batch}, torch::kFloat32);
   torch::Tensor rotations = torch::empty({batch, 3, 3}, torch::kFloat32);
+  torch::Tensor boxes = torch::empty({batch, 4}, torch::kFloat32);
   auto d = depths.accessor<float, 1>();
+  auto bx = boxes.accessor<float, 2>();
   auto r = rotations.accessor<float, 3>();
   for (int64_t i = 0; i < batch; ++i) {
     const ApeSample& sample = samples[static_cast<size_t>(i)];
@@ -164,6 +183,8 @@ ApeBatch CollateApeSamples(const std::vector<ApeSample>& samples, const ApeNetwo
                         sample.detector_size_px.y() / config.detector_height_px));
     origins.push_back(InputToHeatmapPixels(sample.origin_in_crop_px));
     d[i] = static_cast<float>(sample.normalised_depth);
+    const Eigen::Vector4d box = EncodeCropBox(sample.box_in_crop, config.crop_size_px);
+    for (int k = 0; k < 4; ++k) bx[i][k] = static_cast<float>(box[k]);
     for (int row = 0; row < 3; ++row) {
       for (int col = 0; col < 3; ++col) {
         r[i][row][col] = static_cast<float>(sample.rotation_target(row, col));
@@ -178,6 +199,7 @@ ApeBatch CollateApeSamples(const std::vector<ApeSample>& samples, const ApeNetwo
   out.rotation_crops = ImagesToTensor(rotation_crops, cpu);
   out.origin_centres = Vector2Tensor(origins);
   out.depths = depths;
+  out.boxes = boxes;
   out.rotations = rotations;
   return out;
 }
@@ -221,12 +243,20 @@ ApeLosses ComputeApeLosses(ApeNetworkImpl& network, const ApeBatch& batch,
     losses.position = loss;
     losses.position_heatmaps = outputs.back().detach();
   }
-  losses.predicted_depths = network.ForwardDepth(batch.crops, losses.position_heatmaps);
+  const torch::Tensor depth_outputs = network.ForwardDepth(batch.crops, losses.position_heatmaps);
+  losses.predicted_depths = depth_outputs.select(1, 0);
   losses.depth = F::mse_loss(losses.predicted_depths, batch.depths);
+  if (depth_outputs.size(1) == 5) {
+    losses.predicted_boxes = depth_outputs.narrow(1, 1, 4);
+    losses.box = kBoxSizeWeight * F::l1_loss(losses.predicted_boxes, batch.boxes);
+  } else {
+    losses.box = torch::zeros({}, losses.depth.options());
+  }
   losses.predicted_rotations = network.ForwardRotation(batch.rotation_crops);
   losses.rotation = learn::GeodesicLoss(losses.predicted_rotations, batch.rotations);
   losses.total = weights.alpha * losses.position + weights.beta * losses.depth +
-                 weights.gamma * losses.rotation + weights.delta * losses.detector;
+                 weights.gamma * losses.rotation + weights.delta * losses.detector +
+                 weights.epsilon * losses.box;
   return losses;
 }
 

@@ -93,6 +93,7 @@ learn::CheckpointManifest MakeManifest(const ApeTrainConfig& config, const Objec
 json ValidationMetrics(const ApeValidation& v) {
   return {{"val_loss", v.loss},
           {"val_detector_iou", v.detector_iou},
+          {"val_box_iou", v.box_iou},
           {"val_position_error_cm", v.position_error_cm},
           {"val_rotation_error_deg", v.rotation_error_deg},
           {"val_5cm5deg", v.rate_5cm5deg}};
@@ -147,6 +148,10 @@ ApeValidation Validate(ApeNetworkImpl& network, const ValidationSet& set, const 
     // Position and rotation.
     const torch::Tensor position_peaks = learn::SubpixelPeak(losses.position_heatmaps.cpu());
     const torch::Tensor depths = losses.predicted_depths.cpu();
+    const torch::Tensor refined = losses.predicted_boxes.defined()
+                                      ? losses.predicted_boxes.cpu().to(torch::kFloat64)
+                                      : torch::Tensor();
+    const torch::Tensor true_boxes = set.batches[b].boxes.to(torch::kFloat64);
     const torch::Tensor angles =
         learn::GeodesicAngles(losses.predicted_rotations, batch.rotations).cpu();
     for (int64_t i = 0; i < n; ++i) {
@@ -158,6 +163,15 @@ ApeValidation Validate(ApeNetworkImpl& network, const ValidationSet& set, const 
                                  centre.y() + th / 2};
       const geometry::Box2& predicted = boxes[static_cast<size_t>(i)].box;
       result.detector_iou += predicted.IoU(truth);
+      if (refined.defined()) {
+        auto read = [&](const torch::Tensor& boxes) {
+          return DecodeCropBox(
+              Eigen::Vector4d(boxes[i][0].item<double>(), boxes[i][1].item<double>(),
+                              boxes[i][2].item<double>(), boxes[i][3].item<double>()),
+              net.crop_size_px);
+        };
+        result.box_iou += read(refined).IoU(read(true_boxes));
+      }
 
       const ApeImageRecord& record =
           sampler.records()[static_cast<size_t>(set.indices[b][static_cast<size_t>(i)])];
@@ -180,6 +194,7 @@ ApeValidation Validate(ApeNetworkImpl& network, const ValidationSet& set, const 
   const double total = static_cast<double>(std::max<int64_t>(1, count));
   result.loss /= total;
   result.detector_iou /= total;
+  result.box_iou /= total;
   result.position_error_cm /= total;
   result.rotation_error_deg /= total;
   result.rate_5cm5deg = static_cast<double>(within) / total;
@@ -192,6 +207,7 @@ ApeValidation ValidationFromMetrics(const json& metrics, int64_t step) {
   v.step = step;
   v.loss = metrics.value("val_loss", 0.0);
   v.detector_iou = metrics.value("val_detector_iou", 0.0);
+  v.box_iou = metrics.value("val_box_iou", 0.0);
   v.position_error_cm = metrics.value("val_position_error_cm", 0.0);
   v.rotation_error_deg = metrics.value("val_rotation_error_deg", 0.0);
   v.rate_5cm5deg = metrics.value("val_5cm5deg", 0.0);
@@ -407,6 +423,7 @@ ApeTrainSummary TrainApe(const std::vector<fs::path>& train_splits, const Object
         {"loss_detector", losses.detector.item<double>()},
         {"loss_position", losses.position.item<double>()},
         {"loss_depth", losses.depth.item<double>()},
+        {"loss_box", losses.box.item<double>()},
         {"loss_rotation", losses.rotation.item<double>()}};
     learn::CheckLossesFinite(values, step, last_good);
     optimizer.zero_grad();
@@ -447,9 +464,9 @@ ApeTrainSummary TrainApe(const std::vector<fs::path>& train_splits, const Object
         entry.values[item.key()] = item.value().get<double>();
       log.Append(entry);
       GRASPOSE_LOG(kInfo) << "train: step " << step << ": val loss " << Fixed(v.loss, 4)
-                          << ", box IoU " << Fixed(v.detector_iou, 3) << ", position "
-                          << Fixed(v.position_error_cm, 2) << " cm, rotation "
-                          << Fixed(v.rotation_error_deg, 2) << " deg, 5cm/5deg "
+                          << ", box IoU " << Fixed(v.detector_iou, 3) << " (refined "
+                          << Fixed(v.box_iou, 3) << "), position " << Fixed(v.position_error_cm, 2)
+                          << " cm, rotation " << Fixed(v.rotation_error_deg, 2) << " deg, 5cm/5deg "
                           << Fixed(100.0 * v.rate_5cm5deg, 1) << "%";
       if (early_stopping.Update(v.loss, step)) {
         learn::CheckpointManifest manifest =

@@ -102,7 +102,8 @@ TEST(ApeNetworkPreset, CpuHasTheDocumentedSizes) {
     EXPECT_EQ(resnet.base_width, 16);
   }
   EXPECT_EQ(config.depth.input_channels, 4);
-  EXPECT_EQ(config.depth.num_outputs, 1);
+  EXPECT_EQ(config.depth.num_outputs, 5);  // Depth and the refined box.
+  EXPECT_EQ(config.box_refinements, 1);
   EXPECT_EQ(config.rotation.input_channels, 3);
   EXPECT_EQ(config.rotation.num_outputs, 9);
   EXPECT_EQ(config.detector.num_heatmaps, 3);
@@ -178,7 +179,7 @@ TEST(ApeNetworkConfigJson, PartialJsonKeepsTheBaseValues) {
   // The rest of "depth" (a nested object) comes from the base too.
   EXPECT_EQ(read.depth.depth, base.depth.depth);
   EXPECT_EQ(read.depth.input_channels, 4);
-  EXPECT_EQ(read.depth.num_outputs, 1);
+  EXPECT_EQ(read.depth.num_outputs, 5);
   json expected = ToJson(base);
   expected["crop_size_px"] = 96;
   expected["depth"]["base_width"] = 8;
@@ -313,9 +314,9 @@ TEST(ApeTrainConfigJson, RejectsUnknownKeysNamingThem) {
       AllOf(HasSubstr("train.json"), HasSubstr("network"), HasSubstr("depth"),
             HasSubstr("unknown field \"dept\"")));
   EXPECT_THAT(MessageOf<std::invalid_argument>([] {
-                ApeTrainConfigFromJson(json{{"loss", {{"epsilon", 1.0}}}}, "train.json");
+                ApeTrainConfigFromJson(json{{"loss", {{"zeta", 1.0}}}}, "train.json");
               }),
-              AllOf(HasSubstr("loss"), HasSubstr("unknown field \"epsilon\"")));
+              AllOf(HasSubstr("loss"), HasSubstr("unknown field \"zeta\"")));
   EXPECT_THAT(
       MessageOf<std::invalid_argument>([] {
         ApeTrainConfigFromJson(json{{"data", {{"blend", {{"mode", "mixed"}}}}}}, "train.json");
@@ -367,8 +368,18 @@ TEST(ApeTrainConfigJson, BadValuesNameTheFieldAndValue) {
               HasSubstr("heatmap_sigma (0)"));
   EXPECT_THAT(TrainMessage({{"loss", {{"beta", -1.0}}}}),
               AllOf(HasSubstr("train.json"), HasSubstr("beta (-1)")));
-  EXPECT_THAT(TrainMessage({{"loss", {{"alpha", 0}, {"beta", 0}, {"gamma", 0}, {"delta", 0}}}}),
-              AllOf(HasSubstr("train.json"), HasSubstr("all 0")));
+  EXPECT_THAT(
+      TrainMessage(
+          {{"loss", {{"alpha", 0}, {"beta", 0}, {"gamma", 0}, {"delta", 0}, {"epsilon", 0}}}}),
+      AllOf(HasSubstr("train.json"), HasSubstr("all 0")));
+  // A depth network reads the depth alone (1 output) or the depth and the box (5).
+  EXPECT_THAT(TrainMessage({{"network", {{"depth", {{"num_outputs", 3}}}}}}),
+              AllOf(HasSubstr("train.json"), HasSubstr("depth.num_outputs (3)")));
+  EXPECT_EQ(ApeTrainConfigFromJson(json{{"network", {{"depth", {{"num_outputs", 1}}}}}}, "t.json")
+                .network.depth.num_outputs,
+            1);
+  EXPECT_THAT(TrainMessage({{"network", {{"box_refinements", 4}}}}),
+              AllOf(HasSubstr("train.json"), HasSubstr("box_refinements (4)")));
   EXPECT_THAT(TrainMessage({{"steps", 100}, {"eval_every", 500}}),
               AllOf(HasSubstr("train.json"), HasSubstr("eval_every (500)"), HasSubstr("100")));
   EXPECT_THAT(TrainMessage({{"batch_size", 0}}), HasSubstr("batch_size (0)"));

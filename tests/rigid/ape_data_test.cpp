@@ -752,6 +752,15 @@ void ExpectConsistentTargets(const ApeSample& sample, const ApeImageRecord& reco
             cv::Size(network.detector_width_px, network.detector_height_px));
   EXPECT_EQ(sample.detector_image.type(), CV_8UC3);
   EXPECT_TRUE(SameWindow(sample.window, RoundToPixels(sample.window)));
+  // The box target: the record's box in crop pixels, edges to edges (the window's left edge,
+  // centre + 0.5 - side / 2 in Box2 coordinates, is the crop's 0).
+  const double scale = size / sample.window.side_px;
+  const double left = sample.window.centre_px.x() + 0.5 - 0.5 * sample.window.side_px;
+  const double top = sample.window.centre_px.y() + 0.5 - 0.5 * sample.window.side_px;
+  EXPECT_NEAR(sample.box_in_crop.x_min, (record.box.x_min - left) * scale, 1e-9);
+  EXPECT_NEAR(sample.box_in_crop.y_min, (record.box.y_min - top) * scale, 1e-9);
+  EXPECT_NEAR(sample.box_in_crop.x_max, (record.box.x_max - left) * scale, 1e-9);
+  EXPECT_NEAR(sample.box_in_crop.y_max, (record.box.y_max - top) * scale, 1e-9);
 }
 
 TEST(ApeSampler, ValidationTargetsMatchTheGeometry) {
@@ -974,6 +983,64 @@ TEST(ApeSampler, TrainingRollTurnsTheCropAndBothTargetsTogether) {
     core::Rng rng(seed);
     ExpectConsistentTargets(unrolled.Make(0, rng), record, camera_frame, ObjectBox().Diameter());
   }
+}
+
+// A rolled crop's box target is the box of the rolled object region, which for a round object
+// stays its diameter, not the bound of the rolled box's corners (up to 1.41 x wider).
+TEST(ApeSampler, RolledCropBoxIsTheBoxOfTheRolledMask) {
+  const TempDir dir;
+  const camera::Intrinsics K = TestIntrinsics();
+  const int u = 150, v = 110, radius = 30;
+  const double z = 0.5;
+  ApeImageRecord record;
+  record.intrinsics = K;
+  record.X_CO = ObjectPose(Eigen::Vector3d(0.4, -0.3, 0.2),
+                           Eigen::Vector3d((u - K.cx) * z / K.fx, (v - K.cy) * z / K.fy, z));
+  record.box = {static_cast<double>(u - radius), static_cast<double>(v - radius),
+                static_cast<double>(u + radius + 1), static_cast<double>(v + radius + 1)};
+  record.rgb_path = dir / "disc.png";
+  record.mask_path = dir / "disc_mask.png";
+  cv::Mat image(K.height_px, K.width_px, CV_8UC3, cv::Scalar::all(40));
+  cv::Mat mask = cv::Mat::zeros(K.height_px, K.width_px, CV_8UC1);
+  cv::circle(mask, cv::Point(u, v), radius, cv::Scalar(255), cv::FILLED);
+  image.setTo(cv::Scalar::all(200), mask);
+  io::WriteImage(record.rgb_path, image);
+  io::WriteImage(*record.mask_path, mask);
+
+  ApeDataConfig data;
+  data.crop_rotation_deg = 45.0;
+  data.keep_background_probability = 1.0;
+  const ApeNetworkConfig network = SamplerNetwork();  // kViewingRay.
+  const ApeSampler sampler({record}, network, data, BackgroundSource::Procedural(),
+                           ObjectBox().Diameter(), true);
+  const camera::PinholeCamera camera(K);
+  const int size = network.crop_size_px;
+  const Eigen::Vector2d centre = Eigen::Vector2d::Constant(0.5 * (size - 1));
+  int rolled = 0;
+  for (uint64_t seed = 0; seed < 12; ++seed) {
+    SCOPED_TRACE(::testing::Message() << "seed " << seed);
+    core::Rng rng(seed);
+    const ApeSample sample = sampler.Make(0, rng);
+    const Eigen::Matrix3d R_VpV =
+        sample.rotation_target * RotationTarget(RotationFrame::kViewingRay, record.X_CO.rotation(),
+                                                camera, sample.window.centre_px)
+                                     .transpose();
+    const double angle_deg =
+        geometry::GeodesicAngle(R_VpV, Eigen::Matrix3d::Identity()) * 180 / M_PI;
+    if (angle_deg > 15.0) ++rolled;
+    // The disc's centre turned with the crop; its box keeps the disc's diameter (a raster of
+    // few px after two nearest-neighbour resamplings), where the rolled box's corners would
+    // bound (cos a + |sin a|) x as much: 1.22 x at 15 deg.
+    const double scale = size / sample.window.side_px;
+    const Eigen::Vector2d disc = sample.window.ImageToCrop(Eigen::Vector2d(u, v), size);
+    const Eigen::Vector2d turned = centre + R_VpV.topLeftCorner<2, 2>() * (disc - centre);
+    const geometry::Box2& box = sample.box_in_crop;
+    EXPECT_NEAR(0.5 * (box.x_min + box.x_max), turned.x() + 0.5, 1.0);
+    EXPECT_NEAR(0.5 * (box.y_min + box.y_max), turned.y() + 0.5, 1.0);
+    EXPECT_NEAR(box.Width(), (2 * radius + 1) * scale, 2.5);
+    EXPECT_NEAR(box.Height(), (2 * radius + 1) * scale, 2.5);
+  }
+  EXPECT_GE(rolled, 6);
 }
 
 TEST(ApeSampler, RejectsAnImageWhoseSizeDiffersFromItsScene) {

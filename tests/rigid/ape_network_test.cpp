@@ -106,6 +106,9 @@ std::vector<ApeSample> SyntheticSamples(const ApeNetworkConfig& config, int coun
     sample.window = CropWindow{Eigen::Vector2d(100, 80), 40.0};
     sample.origin_in_crop_px = Eigen::Vector2d(rng.Uniform(6, size - 6), rng.Uniform(6, size - 6));
     sample.normalised_depth = rng.Uniform(1.0, 3.0);
+    const double x = rng.Uniform(0, size / 2), y = rng.Uniform(0, size / 2);
+    sample.box_in_crop =
+        geometry::Box2{x, y, x + rng.Uniform(4, size / 2), y + rng.Uniform(4, size / 2)};
     sample.rotation_target = RandomRotation(rng);
     samples.push_back(sample);
   }
@@ -134,7 +137,7 @@ TEST_F(ApeNetworkTest, ForwardShapesOfTheFourNetworks) {
     EXPECT_EQ(heatmap.sizes(), (std::vector<int64_t>{batch, 1, 8, 8}));
   }
   const torch::Tensor depth = network->ForwardDepth(crops, position.back());
-  EXPECT_EQ(depth.sizes(), (std::vector<int64_t>{batch}));
+  EXPECT_EQ(depth.sizes(), (std::vector<int64_t>{batch, 5}));  // Depth, then the box.
   const torch::Tensor rotation = network->ForwardRotation(crops);
   EXPECT_EQ(rotation.sizes(), (std::vector<int64_t>{batch, 3, 3}));
   for (const torch::Tensor& t : {detector[0], position[1], depth, rotation}) {
@@ -209,6 +212,24 @@ TEST(ImagesToTensor, RejectsMixedSizesTypesAndEmptyLists) {
               HasSubstr("no images"));
 }
 
+TEST(CropBox, EncodesTheOffsetFromTheCentreAndTheSizeInCropSidesAndDecodesBack) {
+  const geometry::Box2 box{8.0, 4.0, 40.0, 20.0};  // In a 64 px crop.
+  const Eigen::Vector4d code = EncodeCropBox(box, 64);
+  EXPECT_NEAR(code[0], (24.0 - 32.0) / 64.0, 1e-12);
+  EXPECT_NEAR(code[1], (12.0 - 32.0) / 64.0, 1e-12);
+  EXPECT_NEAR(code[2], 32.0 / 64.0, 1e-12);
+  EXPECT_NEAR(code[3], 16.0 / 64.0, 1e-12);
+  const geometry::Box2 back = DecodeCropBox(code, 64);
+  EXPECT_NEAR(back.x_min, box.x_min, 1e-12);
+  EXPECT_NEAR(back.y_min, box.y_min, 1e-12);
+  EXPECT_NEAR(back.x_max, box.x_max, 1e-12);
+  EXPECT_NEAR(back.y_max, box.y_max, 1e-12);
+  // A negative size from an untrained network decodes to a small box, not an empty one.
+  const geometry::Box2 tiny = DecodeCropBox(Eigen::Vector4d(0.0, 0.0, -0.3, 0.5), 64);
+  EXPECT_NEAR(tiny.Width(), 1.0, 1e-12);
+  EXPECT_NEAR(tiny.Height(), 32.0, 1e-12);
+}
+
 TEST(CollateApeSamples, BuildsTheDocumentedShapesAndHeatmapCoordinates) {
   const ApeNetworkConfig config = TinyConfig();
   const std::vector<ApeSample> samples = SyntheticSamples(config, 3, 4);
@@ -221,6 +242,12 @@ TEST(CollateApeSamples, BuildsTheDocumentedShapesAndHeatmapCoordinates) {
   EXPECT_EQ(batch.rotation_crops.sizes(), (std::vector<int64_t>{3, 3, 32, 32}));
   EXPECT_EQ(batch.origin_centres.sizes(), (std::vector<int64_t>{3, 2}));
   EXPECT_EQ(batch.depths.sizes(), (std::vector<int64_t>{3}));
+  EXPECT_EQ(batch.boxes.sizes(), (std::vector<int64_t>{3, 4}));
+  for (int64_t i = 0; i < 3; ++i) {
+    const Eigen::Vector4d code =
+        EncodeCropBox(samples[static_cast<size_t>(i)].box_in_crop, config.crop_size_px);
+    for (int k = 0; k < 4; ++k) EXPECT_NEAR(Scalar(batch.boxes[i][k]), code[k], 1e-6);
+  }
   EXPECT_EQ(batch.rotations.sizes(), (std::vector<int64_t>{3, 3, 3}));
   for (int64_t i = 0; i < 3; ++i) {
     const ApeSample& s = samples[static_cast<size_t>(i)];
@@ -292,17 +319,18 @@ TEST_F(ApeNetworkTest, LossesMatchAnIndependentComputationAndTheirWeightedSum) {
   // gives the same outputs as inside ComputeApeLosses.
   network->eval();
   const ApeBatch batch = CollateApeSamples(SyntheticSamples(config, 4, 9), config);
-  const ApeLossWeights weights{0.7, 1.9, 2.3, 0.4};
+  const ApeLossWeights weights{0.7, 1.9, 2.3, 0.4, 1.3};
   const ApeLosses losses = ComputeApeLosses(*network, batch, weights);
-  for (const torch::Tensor& t :
-       {losses.detector, losses.position, losses.depth, losses.rotation, losses.total}) {
+  for (const torch::Tensor& t : {losses.detector, losses.position, losses.depth, losses.box,
+                                 losses.rotation, losses.total}) {
     EXPECT_EQ(t.dim(), 0);
     EXPECT_TRUE(std::isfinite(Scalar(t)));
     EXPECT_GE(Scalar(t), 0.0);
   }
   EXPECT_NEAR(Scalar(losses.total),
               0.7 * Scalar(losses.position) + 1.9 * Scalar(losses.depth) +
-                  2.3 * Scalar(losses.rotation) + 0.4 * Scalar(losses.detector),
+                  2.3 * Scalar(losses.rotation) + 0.4 * Scalar(losses.detector) +
+                  1.3 * Scalar(losses.box),
               kFloatTolerance * Scalar(losses.total));
 
   torch::NoGradGuard no_grad;
@@ -329,12 +357,21 @@ TEST_F(ApeNetworkTest, LossesMatchAnIndependentComputationAndTheirWeightedSum) {
   EXPECT_NEAR(Scalar(losses.detector), detector_loss, kFloatTolerance * detector_loss);
   // Depth: MSE of the normalised depth predicted from crop + final heatmap.
   const torch::Tensor depth = network->ForwardDepth(batch.crops, position[1]);
-  EXPECT_TRUE(torch::allclose(losses.predicted_depths, depth));
+  EXPECT_TRUE(torch::allclose(losses.predicted_depths, depth.select(1, 0)));
   double depth_loss = 0.0;
   for (int64_t b = 0; b < 4; ++b) {
-    depth_loss += std::pow(Scalar(depth[b]) - Scalar(batch.depths[b]), 2) / 4;
+    depth_loss += std::pow(Scalar(depth[b][0]) - Scalar(batch.depths[b]), 2) / 4;
   }
   EXPECT_NEAR(Scalar(losses.depth), depth_loss, kFloatTolerance * depth_loss);
+  // Box: 10 x the L1 error of outputs 1-4 against the encoded box in the crop.
+  EXPECT_TRUE(torch::allclose(losses.predicted_boxes, depth.narrow(1, 1, 4)));
+  double box_error = 0.0;
+  for (int64_t b = 0; b < 4; ++b) {
+    const Eigen::Vector4d target = EncodeCropBox(
+        SyntheticSamples(config, 4, 9)[static_cast<size_t>(b)].box_in_crop, config.crop_size_px);
+    for (int k = 0; k < 4; ++k) box_error += std::abs(Scalar(depth[b][1 + k]) - target[k]) / 16;
+  }
+  EXPECT_NEAR(Scalar(losses.box), kBoxSizeWeight * box_error, kFloatTolerance * 10 * box_error);
   // Rotation: mean geodesic angle.
   const torch::Tensor R = network->ForwardRotation(batch.rotation_crops).to(torch::kFloat64);
   EXPECT_TRUE(torch::allclose(losses.predicted_rotations.to(torch::kFloat64), R));

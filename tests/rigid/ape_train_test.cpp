@@ -222,6 +222,72 @@ TEST_F(ApeTrainTest, EstimatorRejectsOtherVersionsMissingFilesAndWrongImageSizes
 // image is what that camera would see: twice the focal length (the image scaled by 2) and a
 // shifted principal point (the image shifted). Tx, Ty come from eq. 4.1 with the camera at
 // hand, and the depth network's target is normalised by the focal length and crop size.
+// A copy of the model folder `from` whose depth network outputs `outputs` (normalised depth,
+// then the encoded box) whatever it sees: its last layer's weights zeroed, its bias set.
+void WriteConstantDepthModel(const fs::path& from, const fs::path& to,
+                             const std::vector<float>& outputs) {
+  const learn::CheckpointManifest manifest = learn::ReadCheckpointManifest(from);
+  const ApeNetworkConfig network =
+      ApeNetworkConfigFromJson(manifest.config.at("network"), "manifest", ApeNetworkPreset("cpu"));
+  ApeNetwork model(network);
+  learn::LoadCheckpoint(from, *model, nullptr);
+  torch::NoGradGuard no_grad;
+  for (auto& item : model->named_parameters()) {
+    if (item.key() == "depth.fc.weight") item.value().zero_();
+    if (item.key() == "depth.fc.bias") item.value().copy_(torch::tensor(outputs));
+  }
+  learn::SaveCheckpoint(to, *model, nullptr, manifest);
+}
+
+// The depth network's box outputs refine the detector's box: the estimator cuts the crop again
+// around the refined box (box_refinements times) and reports the last refined box.
+TEST_F(ApeTrainTest, TheDepthNetworksBoxRecutsTheCropAndIsReported) {
+  TempDir out;
+  const ApeTrainConfig config = TinyApeTrainConfig(2);
+  ASSERT_EQ(config.network.depth.num_outputs, 5);
+  ASSERT_EQ(config.network.box_refinements, 1);
+  TrainApe({Split()}, SyntheticApeObject(), config, out / "m", Quiet());
+  // The box: 0.1 crop sides right of and 0.05 above the crop's centre, 0.5 x 0.4 crop sides.
+  const Eigen::Vector4d code(0.1, -0.05, 0.5, 0.4);
+  const float normalised = 1.2f;
+  WriteConstantDepthModel(out / "m" / kApeModelDir, out / "constant",
+                          {normalised, static_cast<float>(code[0]), static_cast<float>(code[1]),
+                           static_cast<float>(code[2]), static_cast<float>(code[3])});
+  ApeEstimator estimator(out / "constant", "cpu");
+  const io::BopScene scene = io::ReadBopScene(Split() / "000000");
+  const cv::Mat image = io::ReadColorImage(*scene.FindColorImage(3));
+  const camera::Intrinsics K = SyntheticApeCamera();
+  const geometry::Box2 detected{40.0, 30.0, 90.0, 70.0};
+  const ApeEstimate estimate =
+      estimator.EstimateFromBox(image, camera::PinholeCamera(K), {detected, 0.8});
+
+  // The same steps by hand: crop around the detection, read the box, crop around it, read it.
+  const int size = config.network.crop_size_px;
+  const auto refine = [&](const geometry::Box2& box, CropWindow* window) {
+    *window = RoundToPixels(CropAroundBox(box, config.network.crop_context));
+    // Crop pixels k cover [k, k + 1) as box edges: the crop's side maps onto the window's.
+    const geometry::Box2 in_crop = DecodeCropBox(code, size);
+    const double scale = window->side_px / size;
+    const double left = window->centre_px.x() + 0.5 - 0.5 * window->side_px;
+    const double top = window->centre_px.y() + 0.5 - 0.5 * window->side_px;
+    return geometry::Box2{left + in_crop.x_min * scale, top + in_crop.y_min * scale,
+                          left + in_crop.x_max * scale, top + in_crop.y_max * scale};
+  };
+  CropWindow first, second;
+  const geometry::Box2 once = refine(detected, &first);
+  const geometry::Box2 twice = refine(once, &second);
+  EXPECT_NEAR(estimate.pose.box.x_min, twice.x_min, 1e-3);
+  EXPECT_NEAR(estimate.pose.box.y_min, twice.y_min, 1e-3);
+  EXPECT_NEAR(estimate.pose.box.x_max, twice.x_max, 1e-3);
+  EXPECT_NEAR(estimate.pose.box.y_max, twice.y_max, 1e-3);
+  // The refined box is not the detection, and the depth is read off the second crop.
+  EXPECT_GT(std::abs(twice.Width() - detected.Width()), 5.0);
+  const double D = SyntheticApeObject().BoxDiameter();
+  EXPECT_NEAR(estimate.tz_m, DepthFromNormalised(normalised, second, K, D), 1e-6);
+  EXPECT_GT(std::abs(estimate.tz_m - DepthFromNormalised(normalised, first, K, D)), 1e-3);
+  EXPECT_EQ(estimate.pose.score, 0.8);
+}
+
 TEST_F(ApeTrainTest, PosesDoNotDependOnTheCameraMatrix) {
   TempDir out;
   TrainApe({Split()}, SyntheticApeObject(), TinyApeTrainConfig(20), out / "m", Quiet());

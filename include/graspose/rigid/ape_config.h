@@ -67,8 +67,13 @@ struct ApeNetworkConfig {
   bool mask_outside_box = true;
   /// The position network: input_channels 3, num_heatmaps 1.
   learn::HourglassConfig position;
-  /// The depth network: input_channels 4 (crop + heatmap), num_outputs 1.
+  /// The depth network: input_channels 4 (crop + heatmap), num_outputs 1 (the normalised
+  /// depth) or 5 (the presets): also the object's 2D box in the crop (centre offset from the
+  /// crop's centre, width and height, in crop sides), which refines the detector's box.
   learn::ResNetConfig depth;
+  /// Times the estimator re-crops around the box the depth network refined before the final
+  /// pass, in [0, 3] (used when depth.num_outputs is 5).
+  int box_refinements = 1;
   /// The rotation network: input_channels 3, num_outputs 9.
   learn::ResNetConfig rotation;
   /// Frame of the rotation target.
@@ -98,7 +103,8 @@ nlohmann::json ToJson(const ApeNetworkConfig& config);
 ApeNetworkConfig ApeNetworkConfigFromJson(const nlohmann::json& json, const std::string& source,
                                           const ApeNetworkConfig& base);
 
-/// Weights of the total loss alpha L2D + beta Ldepth + gamma Lrot + delta Ldetector (thesis
+/// Weights of the total loss alpha L2D + beta Ldepth + gamma Lrot + delta Ldetector + epsilon
+/// Lbox (thesis
 /// 4.1; the detector's term is ours, since our detector trains in the same loop). Each finite
 /// and >= 0, not all zero.
 struct ApeLossWeights {
@@ -110,6 +116,8 @@ struct ApeLossWeights {
   double gamma = 1.0;
   /// Detector (peak-weighted heatmap MSE + L1 of the box size fractions).
   double delta = 1.0;
+  /// The depth network's box refinement (10 x L1 of the box in crop sides), when it has one.
+  double epsilon = 1.0;
 
   /// Throws std::invalid_argument naming the field if a weight is negative or not finite, or
   /// all are zero.

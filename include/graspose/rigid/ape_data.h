@@ -36,6 +36,10 @@ struct CropWindow {
   Eigen::Vector2d ImageToCrop(const Eigen::Vector2d& image_px, int crop_size) const;
   /// Crop point -> image point.
   Eigen::Vector2d CropToImage(const Eigen::Vector2d& crop_px, int crop_size) const;
+  /// The same maps for boxes, whose edges follow geometry::Box2's convention (the image's left
+  /// edge is x = 0) where points follow the pixel-centre one.
+  geometry::Box2 BoxToCrop(const geometry::Box2& image_box, int crop_size) const;
+  geometry::Box2 BoxToImage(const geometry::Box2& crop_box, int crop_size) const;
 };
 
 /// The window of side `context` x the longer side of `box`, centred on the box. Throws
@@ -147,6 +151,9 @@ struct ApeSample {
   /// The object origin's image position in crop pixels (the position network's target), turned
   /// with the crop when a training crop is rolled (ApeDataConfig::crop_rotation_deg).
   Eigen::Vector2d origin_in_crop_px = Eigen::Vector2d::Zero();
+  /// The object's 2D box in crop pixels (the depth network's box target; may extend beyond
+  /// the crop). For a rolled crop, the box of the rolled object mask.
+  geometry::Box2 box_in_crop;
   /// NormalisedDepth() of the object origin.
   double normalised_depth = 0.0;
   /// RotationTarget() of R_CO, times Rz(-roll) for a rolled training crop.

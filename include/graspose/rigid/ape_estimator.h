@@ -59,7 +59,8 @@ class FixedBoxDetector : public Detector {
 
 /// One estimate with its parts and timings.
 struct ApeEstimate {
-  /// The pose, box and score (score = detector score).
+  /// The pose, the box (the depth network's refined box when it reads one, else the
+  /// detection's) and the score (the detector's).
   io::PoseEstimate pose;
   /// The object origin's image position (Cx, Cy) from the position network (px).
   Eigen::Vector2d centre_px = Eigen::Vector2d::Zero();

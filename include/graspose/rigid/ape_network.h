@@ -46,6 +46,12 @@ struct DetectorBox {
 std::vector<DetectorBox> DecodeDetectorBoxes(const torch::Tensor& output,
                                              const ApeNetworkConfig& config);
 
+/// A box in crop pixels (edges; crop of side `crop_size`) as the depth network's box outputs:
+/// (centre x, centre y) minus the crop's centre, width, height, all over the crop side.
+Eigen::Vector4d EncodeCropBox(const geometry::Box2& box_in_crop, int crop_size);
+/// The inverse of EncodeCropBox(); the width and height are kept >= 1/64 of the crop side.
+geometry::Box2 DecodeCropBox(const Eigen::Vector4d& encoded, int crop_size);
+
 /// The four networks. Module names: "detector", "position", "depth", "rotation".
 class ApeNetworkImpl : public torch::nn::Module {
  public:
@@ -58,7 +64,8 @@ class ApeNetworkImpl : public torch::nn::Module {
   /// Position: crops [B, 3, S, S] -> per stack [B, 1, S / 4, S / 4] raw heatmaps.
   std::vector<torch::Tensor> ForwardPosition(const torch::Tensor& crops);
   /// Depth: crops [B, 3, S, S] and a heatmap [B, 1, S / 4, S / 4] (up-sampled to S and
-  /// concatenated) -> [B] normalised depth.
+  /// concatenated) -> [B, depth.num_outputs]: the normalised depth, then (with 5 outputs) the
+  /// box in the crop as EncodeCropBox() writes it.
   torch::Tensor ForwardDepth(const torch::Tensor& crops, const torch::Tensor& heatmap);
   /// Rotation: masked crops [B, 3, S, S] -> [B, 3, 3] rotations (SVD layer).
   torch::Tensor ForwardRotation(const torch::Tensor& rotation_crops);
@@ -83,6 +90,7 @@ struct ApeBatch {
   torch::Tensor rotation_crops;    ///< [B, 3, S, S]
   torch::Tensor origin_centres;    ///< [B, 2] object origin in position-heatmap pixels
   torch::Tensor depths;            ///< [B] normalised depth
+  torch::Tensor boxes;             ///< [B, 4] EncodeCropBox() of the box in the crop
   torch::Tensor rotations;         ///< [B, 3, 3] rotation targets
 
   /// Number of samples.
@@ -103,14 +111,18 @@ struct ApeLosses {
   torch::Tensor detector;
   torch::Tensor position;  ///< heatmap loss, summed over stacks
   torch::Tensor depth;     ///< MSE of the normalised depth
+  /// 10 x L1 of the depth network's box outputs (EncodeCropBox); 0 without them.
+  torch::Tensor box;
   torch::Tensor rotation;  ///< mean geodesic angle (rad)
-  torch::Tensor total;     ///< alpha position + beta depth + gamma rotation + delta detector
+  /// alpha position + beta depth + gamma rotation + delta detector + epsilon box
+  torch::Tensor total;
   /// The detector's last stack [B, 3, Hd / 4, Wd / 4] (detached).
   torch::Tensor detector_output;
   /// The last stack's position heatmaps [B, 1, S / 4, S / 4] and the rotations [B, 3, 3].
   torch::Tensor position_heatmaps;
   torch::Tensor predicted_rotations;
   torch::Tensor predicted_depths;  ///< [B]
+  torch::Tensor predicted_boxes;   ///< [B, 4] (EncodeCropBox), undefined without box outputs
 };
 
 /// Runs all four networks on `batch` and computes the losses. The depth network sees the

@@ -22,8 +22,11 @@ namespace graspose::rigid {
 /// boxes; the detector is measured by its box IoU).
 struct ApeValidation {
   int64_t step = 0;
-  double loss = 0.0;                ///< Total loss, as in training.
-  double detector_iou = 0.0;        ///< Mean IoU of the detected box with the true one.
+  double loss = 0.0;          ///< Total loss, as in training.
+  double detector_iou = 0.0;  ///< Mean IoU of the detected box with the true one.
+  /// Mean IoU of the depth network's refined box with the true one (crops around the true
+  /// box); 0 for a depth network without box outputs.
+  double box_iou = 0.0;
   double position_error_cm = 0.0;   ///< Mean |t_est - t_gt| (cm).
   double rotation_error_deg = 0.0;  ///< Mean geodesic rotation error (deg).
   double rate_5cm5deg = 0.0;        ///< Fraction within 5 cm and 5 deg.
