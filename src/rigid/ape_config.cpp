@@ -258,6 +258,12 @@ void ApeDataConfig::ValidateOrThrow() const {
                      kWhere << "crop_shift (" << crop_shift << ") must lie in [0, 0.5]");
   GRASPOSE_CHECK_ARG(InRange(crop_scale, 0.0, 0.5),
                      kWhere << "crop_scale (" << crop_scale << ") must lie in [0, 0.5]");
+  GRASPOSE_CHECK_ARG(InRange(rotation_crop_shift, 0.0, 0.5), kWhere << "rotation_crop_shift ("
+                                                                    << rotation_crop_shift
+                                                                    << ") must lie in [0, 0.5]");
+  GRASPOSE_CHECK_ARG(InRange(rotation_crop_scale, 0.0, 0.5), kWhere << "rotation_crop_scale ("
+                                                                    << rotation_crop_scale
+                                                                    << ") must lie in [0, 0.5]");
   GRASPOSE_CHECK_ARG(InRange(crop_rotation_deg, 0.0, 180.0), kWhere << "crop_rotation_deg ("
                                                                     << crop_rotation_deg
                                                                     << ") must lie in [0, 180]");
@@ -273,6 +279,8 @@ json ToJson(const ApeDataConfig& config) {
           {"blend", ToJson(config.blend)},
           {"crop_shift", config.crop_shift},
           {"crop_scale", config.crop_scale},
+          {"rotation_crop_shift", config.rotation_crop_shift},
+          {"rotation_crop_scale", config.rotation_crop_scale},
           {"crop_rotation_deg", config.crop_rotation_deg},
           {"detector_zoom", config.detector_zoom},
           {"val_fraction", config.val_fraction},
@@ -290,6 +298,8 @@ ApeDataConfig ApeDataConfigFromJson(const json& document, const std::string& sou
   }
   fields.ReadIfPresent("crop_shift", &config.crop_shift);
   fields.ReadIfPresent("crop_scale", &config.crop_scale);
+  fields.ReadIfPresent("rotation_crop_shift", &config.rotation_crop_shift);
+  fields.ReadIfPresent("rotation_crop_scale", &config.rotation_crop_scale);
   fields.ReadIfPresent("crop_rotation_deg", &config.crop_rotation_deg);
   fields.ReadIfPresent("detector_zoom", &config.detector_zoom);
   fields.ReadIfPresent("val_fraction", &config.val_fraction);

@@ -408,6 +408,106 @@ int64_t ApeSampler::size() const { return static_cast<int64_t>(state_->records.s
 
 const std::vector<ApeImageRecord>& ApeSampler::records() const { return state_->records; }
 
+namespace {
+
+// One training or validation crop with its targets.
+struct CutCrop {
+  CropWindow window;
+  cv::Mat crop;
+  Eigen::Vector2d origin_in_crop_px = Eigen::Vector2d::Zero();
+  geometry::Box2 box_in_crop;
+  Eigen::Matrix3d rotation_target = Eigen::Matrix3d::Identity();
+};
+
+cv::Mat MaskOutsideCropBox(const cv::Mat& crop, const geometry::Box2& box_in_crop) {
+  cv::Mat masked = cv::Mat::zeros(crop.size(), crop.type());
+  crop.copyTo(masked, ToBoxMask(crop.size(), box_in_crop));
+  return masked;
+}
+
+// What Cut() needs of the sampler.
+struct CutSettings {
+  const ApeNetworkConfig& net;
+  const ApeDataConfig& data;
+  const BackgroundSource& backgrounds;
+  bool training;
+};
+
+// The crop around the record's box, in training shifted by up to `shift` x its side and scaled
+// by up to exp(+-scale), blended, jittered and rolled (crop_rotation_deg).
+CutCrop Cut(const CutSettings& s, const ApeImageRecord& record, const camera::PinholeCamera& camera,
+            const cv::Mat& image, const cv::Mat& mask, bool blend, double shift, double scale,
+            core::Rng& rng) {
+  const ApeNetworkConfig& net = s.net;
+  const ApeDataConfig& data = s.data;
+  CutCrop out;
+  CropWindow window = CropAroundBox(record.box, net.crop_context);
+  if (s.training) {
+    window.centre_px +=
+        Eigen::Vector2d(rng.Uniform(-1.0, 1.0), rng.Uniform(-1.0, 1.0)) * (shift * window.side_px);
+    window.side_px *= std::exp(rng.Uniform(-scale, scale));
+  }
+  window = RoundToPixels(window);
+  out.window = window;
+  const int size = net.crop_size_px;
+  cv::Mat crop = CropImage(image, window, size, false);
+  const cv::Mat crop_mask = CropImage(mask, window, size, true);
+  if (blend) {
+    crop = BlendOnto(crop, crop_mask, s.backgrounds, data.blend,
+                     data.blend.mask_dilation_px * size / window.side_px, rng);
+  }
+  if (s.training) crop = ApplyPhotometricJitter(crop, SamplePhotometricJitter(data.blend, rng));
+  const std::optional<Eigen::Vector2d> origin_px = camera.Project(record.X_CO.translation());
+  Eigen::Vector2d origin_in_crop = window.ImageToCrop(*origin_px, size);
+  Eigen::Matrix3d rotation_target =
+      RotationTarget(net.rotation_frame, record.X_CO.rotation(), camera, window.centre_px);
+  geometry::Box2 box_in_crop = window.BoxToCrop(record.box, size);
+  if (s.training && data.crop_rotation_deg > 0.0 &&
+      net.rotation_frame == RotationFrame::kViewingRay) {
+    // Roll about the viewing ray: crop point p (about the centre) moves to M p with
+    // M = [c s; -s c] (cv::getRotationMatrix2D), i.e. points of the ray frame turn by Rz(-a).
+    const double angle_deg = rng.Uniform(-data.crop_rotation_deg, data.crop_rotation_deg);
+    const double angle = angle_deg * 3.14159265358979323846 / 180.0;
+    const cv::Point2f centre(0.5f * (size - 1), 0.5f * (size - 1));
+    const cv::Mat M = cv::getRotationMatrix2D(centre, angle_deg, 1.0);
+    cv::warpAffine(crop, crop, M, crop.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT101);
+    const double c = std::cos(angle), sn = std::sin(angle);
+    auto turn = [&](const Eigen::Vector2d& p) {
+      const Eigen::Vector2d d = p - Eigen::Vector2d(centre.x, centre.y);
+      return Eigen::Vector2d(centre.x + c * d.x() + sn * d.y(), centre.y - sn * d.x() + c * d.y());
+    };
+    origin_in_crop = turn(origin_in_crop);
+    Eigen::Matrix2Xd corners(2, 4);
+    corners << box_in_crop.x_min, box_in_crop.x_max, box_in_crop.x_max, box_in_crop.x_min,
+        box_in_crop.y_min, box_in_crop.y_min, box_in_crop.y_max, box_in_crop.y_max;
+    for (int i = 0; i < 4; ++i) corners.col(i) = turn(corners.col(i));
+    // The box of the rolled view is that of the rolled object region (for a capture's box-hull
+    // mask, of the rolled 3D box), not the bound of the rolled box's corners, which is larger.
+    cv::Mat rolled_mask;
+    cv::warpAffine(crop_mask, rolled_mask, M, crop_mask.size(), cv::INTER_NEAREST,
+                   cv::BORDER_CONSTANT, cv::Scalar(0));
+    const cv::Rect region = cv::boundingRect(rolled_mask);
+    box_in_crop = region.area() > 0
+                      ? geometry::Box2{static_cast<double>(region.x), static_cast<double>(region.y),
+                                       static_cast<double>(region.x + region.width),
+                                       static_cast<double>(region.y + region.height)}
+                      : geometry::Box2::Bound(corners);
+    Eigen::Matrix3d Rz = Eigen::Matrix3d::Identity();
+    Rz(0, 0) = c;
+    Rz(0, 1) = sn;
+    Rz(1, 0) = -sn;
+    Rz(1, 1) = c;
+    rotation_target = Rz * rotation_target;
+  }
+  out.crop = crop;
+  out.origin_in_crop_px = origin_in_crop;
+  out.box_in_crop = box_in_crop;
+  out.rotation_target = rotation_target;
+  return out;
+}
+
+}  // namespace
+
 ApeSample ApeSampler::Make(int64_t index, core::Rng& rng) const {
   GRASPOSE_CHECK_ARG(index >= 0 && index < size(),
                      "ApeSampler::Make: index " << index << " is outside [0, " << size() << ")");
@@ -464,76 +564,26 @@ ApeSample ApeSampler::Make(int64_t index, core::Rng& rng) const {
             : detector_image;
   }
 
-  // The crop, jittered as the detector's boxes will be.
-  CropWindow window = CropAroundBox(record.box, net.crop_context);
-  if (s.training) {
-    window.centre_px += Eigen::Vector2d(rng.Uniform(-1.0, 1.0), rng.Uniform(-1.0, 1.0)) *
-                        (data.crop_shift * window.side_px);
-    window.side_px *= std::exp(rng.Uniform(-data.crop_scale, data.crop_scale));
-  }
-  window = RoundToPixels(window);
-  sample.window = window;
-  const int size = net.crop_size_px;
-  cv::Mat crop = CropImage(image, window, size, false);
-  const cv::Mat crop_mask = CropImage(mask, window, size, true);
-  if (blend) {
-    crop = BlendOnto(crop, crop_mask, s.backgrounds, data.blend,
-                     data.blend.mask_dilation_px * size / window.side_px, rng);
-  }
-  if (s.training) crop = ApplyPhotometricJitter(crop, SamplePhotometricJitter(data.blend, rng));
-  Eigen::Vector2d origin_in_crop = window.ImageToCrop(*origin_px, size);
-  Eigen::Matrix3d rotation_target =
-      RotationTarget(net.rotation_frame, record.X_CO.rotation(), camera, window.centre_px);
-  geometry::Box2 box_in_crop = window.BoxToCrop(record.box, size);
-  if (s.training && data.crop_rotation_deg > 0.0 &&
-      net.rotation_frame == RotationFrame::kViewingRay) {
-    // Roll about the viewing ray: crop point p (about the centre) moves to M p with
-    // M = [c s; -s c] (cv::getRotationMatrix2D), i.e. points of the ray frame turn by Rz(-a).
-    const double angle_deg = rng.Uniform(-data.crop_rotation_deg, data.crop_rotation_deg);
-    const double angle = angle_deg * 3.14159265358979323846 / 180.0;
-    const cv::Point2f centre(0.5f * (size - 1), 0.5f * (size - 1));
-    const cv::Mat M = cv::getRotationMatrix2D(centre, angle_deg, 1.0);
-    cv::warpAffine(crop, crop, M, crop.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT101);
-    const double c = std::cos(angle), sn = std::sin(angle);
-    auto turn = [&](const Eigen::Vector2d& p) {
-      const Eigen::Vector2d d = p - Eigen::Vector2d(centre.x, centre.y);
-      return Eigen::Vector2d(centre.x + c * d.x() + sn * d.y(), centre.y - sn * d.x() + c * d.y());
-    };
-    origin_in_crop = turn(origin_in_crop);
-    Eigen::Matrix2Xd corners(2, 4);
-    corners << box_in_crop.x_min, box_in_crop.x_max, box_in_crop.x_max, box_in_crop.x_min,
-        box_in_crop.y_min, box_in_crop.y_min, box_in_crop.y_max, box_in_crop.y_max;
-    for (int i = 0; i < 4; ++i) corners.col(i) = turn(corners.col(i));
-    // The box of the rolled view is that of the rolled object region (for a capture's box-hull
-    // mask, of the rolled 3D box), not the bound of the rolled box's corners, which is larger.
-    cv::Mat rolled_mask;
-    cv::warpAffine(crop_mask, rolled_mask, M, crop_mask.size(), cv::INTER_NEAREST,
-                   cv::BORDER_CONSTANT, cv::Scalar(0));
-    const cv::Rect region = cv::boundingRect(rolled_mask);
-    box_in_crop = region.area() > 0
-                      ? geometry::Box2{static_cast<double>(region.x), static_cast<double>(region.y),
-                                       static_cast<double>(region.x + region.width),
-                                       static_cast<double>(region.y + region.height)}
-                      : geometry::Box2::Bound(corners);
-    Eigen::Matrix3d Rz = Eigen::Matrix3d::Identity();
-    Rz(0, 0) = c;
-    Rz(0, 1) = sn;
-    Rz(1, 0) = -sn;
-    Rz(1, 1) = c;
-    rotation_target = Rz * rotation_target;
-  }
-  sample.crop = crop;
-  if (net.mask_outside_box) {
-    sample.rotation_crop = cv::Mat::zeros(crop.size(), crop.type());
-    crop.copyTo(sample.rotation_crop, ToBoxMask(crop.size(), box_in_crop));
-  } else {
-    sample.rotation_crop = crop;
-  }
-  sample.origin_in_crop_px = origin_in_crop;
-  sample.box_in_crop = box_in_crop;
+  // Two crops: the position and depth networks' jittered as the detector's boxes err (they
+  // also learn to read the box, which refines the detector's), the rotation network's as the
+  // refined boxes err. Validation cuts one crop around the true box for all three.
+  const CutSettings settings{net, data, s.backgrounds, s.training};
+  const CutCrop pose =
+      Cut(settings, record, camera, image, mask, blend, data.crop_shift, data.crop_scale, rng);
+  const CutCrop rotation = s.training ? Cut(settings, record, camera, image, mask, blend,
+                                            data.rotation_crop_shift, data.rotation_crop_scale, rng)
+                                      : pose;
+  sample.window = pose.window;
+  sample.crop = pose.crop;
+  sample.origin_in_crop_px = pose.origin_in_crop_px;
+  sample.box_in_crop = pose.box_in_crop;
   sample.normalised_depth =
-      NormalisedDepth(record.X_CO.translation().z(), window, record.intrinsics, s.diameter_m);
-  sample.rotation_target = rotation_target;
+      NormalisedDepth(record.X_CO.translation().z(), pose.window, record.intrinsics, s.diameter_m);
+  sample.rotation_window = rotation.window;
+  sample.rotation_crop = net.mask_outside_box
+                             ? MaskOutsideCropBox(rotation.crop, rotation.box_in_crop)
+                             : rotation.crop;
+  sample.rotation_target = rotation.rotation_target;
   return sample;
 }
 

@@ -721,6 +721,8 @@ void ExpectSameSample(const ApeSample& a, const ApeSample& b) {
   EXPECT_EQ(cv::norm(a.rotation_crop, b.rotation_crop, cv::NORM_INF), 0.0);
   EXPECT_EQ(a.window.centre_px, b.window.centre_px);
   EXPECT_EQ(a.window.side_px, b.window.side_px);
+  EXPECT_EQ(a.rotation_window.centre_px, b.rotation_window.centre_px);
+  EXPECT_EQ(a.rotation_window.side_px, b.rotation_window.side_px);
   EXPECT_EQ(a.detector_centre_px, b.detector_centre_px);
   EXPECT_EQ(a.detector_size_px, b.detector_size_px);
   EXPECT_EQ(a.origin_in_crop_px, b.origin_in_crop_px);
@@ -742,7 +744,7 @@ void ExpectConsistentTargets(const ApeSample& sample, const ApeImageRecord& reco
       1e-12);
   EXPECT_THAT(sample.rotation_target,
               IsNearRotation(RotationTarget(network.rotation_frame, record.X_CO.rotation(), camera,
-                                            sample.window.centre_px),
+                                            sample.rotation_window.centre_px),
                              kRotationTolerance_rad));
   EXPECT_EQ(sample.crop.size(), cv::Size(size, size));
   EXPECT_EQ(sample.crop.type(), CV_8UC3);
@@ -881,7 +883,16 @@ TEST(ApeSampler, TrainingJittersWithinTheConfiguredRanges) {
     EXPECT_LE(std::abs(sample.window.centre_px.y() - unjittered.centre_px.y()), max_shift);
     EXPECT_LE(sample.window.side_px, unjittered.side_px * std::exp(data.crop_scale) + 0.5);
     EXPECT_GE(sample.window.side_px, unjittered.side_px * std::exp(-data.crop_scale) - 0.5);
+    // The rotation crop's own, smaller jitter.
+    const double max_rotation_shift = data.rotation_crop_shift * unjittered.side_px + 0.5 + 1e-9;
+    const CropWindow& rotation = sample.rotation_window;
+    EXPECT_LE(std::abs(rotation.centre_px.x() - unjittered.centre_px.x()), max_rotation_shift);
+    EXPECT_LE(std::abs(rotation.centre_px.y() - unjittered.centre_px.y()), max_rotation_shift);
+    EXPECT_LE(rotation.side_px, unjittered.side_px * std::exp(data.rotation_crop_scale) + 0.5);
+    EXPECT_GE(rotation.side_px, unjittered.side_px * std::exp(-data.rotation_crop_scale) - 0.5);
   }
+  ASSERT_LT(data.rotation_crop_shift, data.crop_shift);
+  ASSERT_LT(data.rotation_crop_scale, data.crop_scale);
   // Different seeds draw different samples; the same seed the same one.
   int distinct_windows = 0;
   for (size_t i = 1; i < samples.size(); ++i) {
@@ -892,6 +903,25 @@ TEST(ApeSampler, TrainingJittersWithinTheConfiguredRanges) {
   EXPECT_GE(distinct_windows, 8);
   core::Rng rng(5);
   ExpectSameSample(sampler.Make(0, rng), samples[5]);
+}
+
+// The 3 x 3 white marker (brightness 255 on 40) of `crop`, resampled by `scale`, has its centroid
+// within `tolerance_px` of `at` and all of its brightness within 6 px.
+void ExpectMarkerAt(const cv::Mat& crop, const Eigen::Vector2d& at, double scale,
+                    double tolerance_px) {
+  const cv::Point near(static_cast<int>(std::lround(at.x())) - 6,
+                       static_cast<int>(std::lround(at.y())) - 6);
+  ASSERT_TRUE(cv::Rect(0, 0, crop.cols, crop.rows).contains(near) &&
+              cv::Rect(0, 0, crop.cols, crop.rows).contains(near + cv::Point(12, 12)));
+  cv::Mat grey;
+  cv::extractChannel(crop(cv::Rect(near, cv::Size(13, 13))), grey, 0);
+  grey.convertTo(grey, CV_64F, 1.0, -40.0);
+  cv::threshold(grey, grey, 0.0, 0.0, cv::THRESH_TOZERO);
+  const cv::Moments m = cv::moments(grey);
+  EXPECT_NEAR(m.m00 / (9 * 215 * scale * scale), 1.0, 0.1);
+  ASSERT_GT(m.m00, 0.0);
+  EXPECT_NEAR(near.x + m.m10 / m.m00, at.x(), tolerance_px);
+  EXPECT_NEAR(near.y + m.m01 / m.m00, at.y(), tolerance_px);
 }
 
 // With crop_rotation_deg, a training crop is the view of a camera rolled about the viewing
@@ -941,9 +971,11 @@ TEST(ApeSampler, TrainingRollTurnsTheCropAndBothTargetsTogether) {
     SCOPED_TRACE(::testing::Message() << "seed " << seed);
     core::Rng rng(seed);
     const ApeSample sample = sampler.Make(0, rng);
-    const Eigen::Vector2d unrolled_origin = sample.window.ImageToCrop(Eigen::Vector2d(u, v), size);
-    const Eigen::Matrix3d unrolled_target = RotationTarget(
-        RotationFrame::kViewingRay, record.X_CO.rotation(), camera, sample.window.centre_px);
+    const Eigen::Vector2d unrolled_origin =
+        sample.rotation_window.ImageToCrop(Eigen::Vector2d(u, v), size);
+    const Eigen::Matrix3d unrolled_target =
+        RotationTarget(RotationFrame::kViewingRay, record.X_CO.rotation(), camera,
+                       sample.rotation_window.centre_px);
     // The target turned about the ray's z axis only, by at most crop_rotation_deg.
     const Eigen::Matrix3d R_VpV = sample.rotation_target * unrolled_target.transpose();
     ASSERT_LT(geometry::RotationDeviation(R_VpV), 1e-9);
@@ -952,25 +984,13 @@ TEST(ApeSampler, TrainingRollTurnsTheCropAndBothTargetsTogether) {
         geometry::GeodesicAngle(R_VpV, Eigen::Matrix3d::Identity()) * 180 / M_PI;
     EXPECT_LE(angle_deg, data.crop_rotation_deg + 1e-9);
     if (angle_deg > 5.0) ++rolled;
-    // The origin turned by the same M.
+    // The rotation crop turned by the same M: the marker lies where M puts the origin.
     const Eigen::Matrix2d M = R_VpV.topLeftCorner<2, 2>();
-    EXPECT_LT((sample.origin_in_crop_px - (centre + M * (unrolled_origin - centre))).norm(), 1e-9);
-    // And the image too: the marker lies at the origin target.
-    // (Its centroid within 6 px of the target, holding all of its brightness.)
-    const cv::Point near(static_cast<int>(std::lround(sample.origin_in_crop_px.x())) - 6,
-                         static_cast<int>(std::lround(sample.origin_in_crop_px.y())) - 6);
-    ASSERT_TRUE(cv::Rect(0, 0, size, size).contains(near) &&
-                cv::Rect(0, 0, size, size).contains(near + cv::Point(12, 12)));
-    cv::Mat grey;
-    cv::extractChannel(sample.crop(cv::Rect(near, cv::Size(13, 13))), grey, 0);
-    grey.convertTo(grey, CV_64F, 1.0, -40.0);
-    cv::threshold(grey, grey, 0.0, 0.0, cv::THRESH_TOZERO);
-    const cv::Moments m = cv::moments(grey);
-    const double scale = size / sample.window.side_px;
-    EXPECT_NEAR(m.m00 / (9 * 215 * scale * scale), 1.0, 0.1);
-    ASSERT_GT(m.m00, 0.0);
-    EXPECT_NEAR(near.x + m.m10 / m.m00, sample.origin_in_crop_px.x(), kMarkerTolerance_px);
-    EXPECT_NEAR(near.y + m.m01 / m.m00, sample.origin_in_crop_px.y(), kMarkerTolerance_px);
+    ExpectMarkerAt(sample.rotation_crop, centre + M * (unrolled_origin - centre),
+                   size / sample.rotation_window.side_px, kMarkerTolerance_px);
+    // The position network's crop rolls by its own angle, its origin target with it.
+    ExpectMarkerAt(sample.crop, sample.origin_in_crop_px, size / sample.window.side_px,
+                   kMarkerTolerance_px);
   }
   EXPECT_GE(rolled, 6);  // Most draws rolled by more than 5 deg: the checks above had teeth.
 
@@ -1010,37 +1030,28 @@ TEST(ApeSampler, RolledCropBoxIsTheBoxOfTheRolledMask) {
   ApeDataConfig data;
   data.crop_rotation_deg = 45.0;
   data.keep_background_probability = 1.0;
+  // Small shifts, no scaling: the disc stays inside the crop (1.3 x its diameter) as it turns.
+  data.crop_shift = 0.05;
+  data.crop_scale = 0.0;
   const ApeNetworkConfig network = SamplerNetwork();  // kViewingRay.
   const ApeSampler sampler({record}, network, data, BackgroundSource::Procedural(),
                            ObjectBox().Diameter(), true);
-  const camera::PinholeCamera camera(K);
   const int size = network.crop_size_px;
-  const Eigen::Vector2d centre = Eigen::Vector2d::Constant(0.5 * (size - 1));
-  int rolled = 0;
   for (uint64_t seed = 0; seed < 12; ++seed) {
     SCOPED_TRACE(::testing::Message() << "seed " << seed);
     core::Rng rng(seed);
     const ApeSample sample = sampler.Make(0, rng);
-    const Eigen::Matrix3d R_VpV =
-        sample.rotation_target * RotationTarget(RotationFrame::kViewingRay, record.X_CO.rotation(),
-                                                camera, sample.window.centre_px)
-                                     .transpose();
-    const double angle_deg =
-        geometry::GeodesicAngle(R_VpV, Eigen::Matrix3d::Identity()) * 180 / M_PI;
-    if (angle_deg > 15.0) ++rolled;
-    // The disc's centre turned with the crop; its box keeps the disc's diameter (a raster of
-    // few px after two nearest-neighbour resamplings), where the rolled box's corners would
-    // bound (cos a + |sin a|) x as much: 1.22 x at 15 deg.
+    // The origin projects onto the disc's centre, so the rolled origin target is where the
+    // disc's centre went; the disc's box keeps its diameter (within a few px after two
+    // nearest-neighbour resamplings), where the box of the rolled box's corners would be
+    // (cos a + |sin a|) x as wide: 1.22 x at 15 deg, 1.41 x at 45 deg.
     const double scale = size / sample.window.side_px;
-    const Eigen::Vector2d disc = sample.window.ImageToCrop(Eigen::Vector2d(u, v), size);
-    const Eigen::Vector2d turned = centre + R_VpV.topLeftCorner<2, 2>() * (disc - centre);
     const geometry::Box2& box = sample.box_in_crop;
-    EXPECT_NEAR(0.5 * (box.x_min + box.x_max), turned.x() + 0.5, 1.0);
-    EXPECT_NEAR(0.5 * (box.y_min + box.y_max), turned.y() + 0.5, 1.0);
+    EXPECT_NEAR(0.5 * (box.x_min + box.x_max), sample.origin_in_crop_px.x() + 0.5, 1.0);
+    EXPECT_NEAR(0.5 * (box.y_min + box.y_max), sample.origin_in_crop_px.y() + 0.5, 1.0);
     EXPECT_NEAR(box.Width(), (2 * radius + 1) * scale, 2.5);
     EXPECT_NEAR(box.Height(), (2 * radius + 1) * scale, 2.5);
   }
-  EXPECT_GE(rolled, 6);
 }
 
 TEST(ApeSampler, RejectsAnImageWhoseSizeDiffersFromItsScene) {

@@ -146,11 +146,16 @@ struct ApeDataConfig {
   /// Blend mode, mask source, mask dilation and photometric jitter ranges, as `augment` uses
   /// them (only those fields are read). A config file's "blend" fields go over these defaults.
   AugmentConfig blend = DefaultApeBlend();
-  /// Largest shift of a training crop's centre, as a fraction of the crop side, in [0, 0.5]:
-  /// it stands for the detector's error.
-  double crop_shift = 0.08;
-  /// Largest relative change of a training crop's side, in [0, 0.5].
-  double crop_scale = 0.12;
+  /// Largest shift of the position and depth networks' training crop's centre, as a fraction
+  /// of the crop side, in [0, 0.5]: it stands for the detector's error, which the depth
+  /// network's box outputs learn to undo.
+  double crop_shift = 0.15;
+  /// Largest change of that crop's side (a factor within exp(+-crop_scale)), in [0, 0.5].
+  double crop_scale = 0.3;
+  /// The same for the rotation network's crop, which is cut around the refined box: its
+  /// smaller error.
+  double rotation_crop_shift = 0.08;
+  double rotation_crop_scale = 0.12;
   /// Largest in-plane rotation of a training crop about its centre (deg), in [0, 180]: the
   /// view of a camera rolled about the viewing ray, whose rotation target is Rz(-angle) times
   /// the crop's (exact for RotationFrame::kViewingRay up to the crop's small perspective

@@ -142,12 +142,15 @@ struct ApeSample {
   /// Target box centre (x, y) and size (w, h) in detector-input pixels.
   Eigen::Vector2d detector_centre_px = Eigen::Vector2d::Zero();
   Eigen::Vector2d detector_size_px = Eigen::Vector2d::Zero();
-  /// The crop, crop_size_px square CV_8UC3 BGR, and the same masked outside the box (equal to
-  /// `crop` when mask_outside_box is false).
+  /// The crop, crop_size_px square CV_8UC3 BGR, and the rotation network's crop (cut with
+  /// rotation_window), masked outside the box unless mask_outside_box is false.
   cv::Mat crop;
   cv::Mat rotation_crop;
   /// The crop's window in the image (whole pixels).
   CropWindow window;
+  /// The rotation crop's window: in training another jitter (ApeDataConfig::rotation_crop_*),
+  /// otherwise `window`.
+  CropWindow rotation_window;
   /// The object origin's image position in crop pixels (the position network's target), turned
   /// with the crop when a training crop is rolled (ApeDataConfig::crop_rotation_deg).
   Eigen::Vector2d origin_in_crop_px = Eigen::Vector2d::Zero();
