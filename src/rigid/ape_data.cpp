@@ -416,6 +416,8 @@ struct CutCrop {
   cv::Mat crop;
   Eigen::Vector2d origin_in_crop_px = Eigen::Vector2d::Zero();
   geometry::Box2 box_in_crop;
+  // The box the estimator would mask the rotation crop with (see Cut()).
+  geometry::Box2 estimated_box_in_crop;
   Eigen::Matrix3d rotation_target = Eigen::Matrix3d::Identity();
 };
 
@@ -441,6 +443,7 @@ CutCrop Cut(const CutSettings& s, const ApeImageRecord& record, const camera::Pi
   const ApeNetworkConfig& net = s.net;
   const ApeDataConfig& data = s.data;
   CutCrop out;
+  const CropWindow centred = RoundToPixels(CropAroundBox(record.box, net.crop_context));
   CropWindow window = CropAroundBox(record.box, net.crop_context);
   if (s.training) {
     window.centre_px +=
@@ -502,6 +505,14 @@ CutCrop Cut(const CutSettings& s, const ApeImageRecord& record, const camera::Pi
   out.crop = crop;
   out.origin_in_crop_px = origin_in_crop;
   out.box_in_crop = box_in_crop;
+  // The box a detector would have given for this crop: the estimator cuts its crop around its
+  // box, so that box sits at the crop's centre with the object's size, and the object is off
+  // centre by the box's error. The jitter stands for that error: the box moves and scales with
+  // the window.
+  const double k = window.side_px / centred.side_px;
+  const double half_w = 0.5 * k * box_in_crop.Width(), half_h = 0.5 * k * box_in_crop.Height();
+  out.estimated_box_in_crop = geometry::Box2{0.5 * size - half_w, 0.5 * size - half_h,
+                                             0.5 * size + half_w, 0.5 * size + half_h};
   out.rotation_target = rotation_target;
   return out;
 }
@@ -580,8 +591,9 @@ ApeSample ApeSampler::Make(int64_t index, core::Rng& rng) const {
   sample.normalised_depth =
       NormalisedDepth(record.X_CO.translation().z(), pose.window, record.intrinsics, s.diameter_m);
   sample.rotation_window = rotation.window;
+  // Masked as the estimator masks it: outside the box the crop was cut around.
   sample.rotation_crop = net.mask_outside_box
-                             ? MaskOutsideCropBox(rotation.crop, rotation.box_in_crop)
+                             ? MaskOutsideCropBox(rotation.crop, rotation.estimated_box_in_crop)
                              : rotation.crop;
   sample.rotation_target = rotation.rotation_target;
   return sample;

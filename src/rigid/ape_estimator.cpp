@@ -100,7 +100,7 @@ std::optional<Detection> ApeEstimator::Detect(const cv::Mat& image_bgr) {
 
 ApeEstimate ApeEstimator::EstimateFromBox(const cv::Mat& image_bgr,
                                           const camera::PinholeCamera& camera,
-                                          const Detection& detection) {
+                                          const Detection& detection, bool refine_box) {
   const auto start = std::chrono::steady_clock::now();
   GRASPOSE_CHECK_ARG(!image_bgr.empty() && image_bgr.type() == CV_8UC3,
                      "ApeEstimator: expected a non-empty CV_8UC3 colour image");
@@ -115,7 +115,7 @@ ApeEstimate ApeEstimator::EstimateFromBox(const cv::Mat& image_bgr,
   // With box outputs, the depth network reads the box off the crop, finer than the detector
   // does off the whole image; the crop is cut again around it box_refinements times.
   const bool reads_box = config.depth.num_outputs == 5;
-  const int passes = 1 + (reads_box ? config.box_refinements : 0);
+  const int passes = 1 + (reads_box && refine_box ? config.box_refinements : 0);
   torch::NoGradGuard no_grad;
   geometry::Box2 box = detection.box;
   CropWindow window;
@@ -128,7 +128,7 @@ ApeEstimate ApeEstimator::EstimateFromBox(const cv::Mat& image_bgr,
     const torch::Tensor crops = ImagesToTensor({crop}, state_->device);
     heatmap = state_->network->ForwardPosition(crops).back();
     depth = state_->network->ForwardDepth(crops, heatmap).cpu().to(torch::kFloat64);
-    if (!reads_box) break;
+    if (!reads_box || !refine_box) break;
     const Eigen::Vector4d encoded(depth[0][1].item<double>(), depth[0][2].item<double>(),
                                   depth[0][3].item<double>(), depth[0][4].item<double>());
     if (!encoded.allFinite()) break;
@@ -169,13 +169,13 @@ ApeEstimate ApeEstimator::EstimateFromBox(const cv::Mat& image_bgr,
 
 std::optional<ApeEstimate> ApeEstimator::EstimateFull(const cv::Mat& image_bgr,
                                                       const camera::PinholeCamera& camera,
-                                                      Detector* detector) {
+                                                      Detector* detector, bool refine_box) {
   const auto start = std::chrono::steady_clock::now();
   const std::optional<Detection> detection =
       detector != nullptr ? detector->Detect(image_bgr) : Detect(image_bgr);
   const double detect_time = SecondsSince(start);
   if (!detection.has_value() || detection->box.IsEmpty()) return std::nullopt;
-  ApeEstimate estimate = EstimateFromBox(image_bgr, camera, *detection);
+  ApeEstimate estimate = EstimateFromBox(image_bgr, camera, *detection, refine_box);
   estimate.detect_time_s = detect_time;
   estimate.total_time_s = SecondsSince(start);
   return estimate;
@@ -247,7 +247,8 @@ std::vector<PosePrediction> PredictBopSplit(
       const cv::Mat image = io::ReadColorImage(*rgb);
       const camera::PinholeCamera camera(entry.camera.ToIntrinsics(image.cols, image.rows));
       const std::optional<ApeEstimate> estimate =
-          estimator.EstimateFull(image, camera, truth.has_value() ? &*truth : nullptr);
+          estimator.EstimateFull(image, camera, truth.has_value() ? &*truth : nullptr,
+                                 /*refine_box=*/!truth.has_value());
       if (estimate.has_value() && estimate->pose.score >= options.min_score) {
         PosePrediction prediction;
         prediction.scene_id = scene.scene_id();

@@ -286,6 +286,12 @@ TEST_F(ApeTrainTest, TheDepthNetworksBoxRecutsTheCropAndIsReported) {
   EXPECT_NEAR(estimate.tz_m, DepthFromNormalised(normalised, second, K, D), 1e-6);
   EXPECT_GT(std::abs(estimate.tz_m - DepthFromNormalised(normalised, first, K, D)), 1e-3);
   EXPECT_EQ(estimate.pose.score, 0.8);
+  // A true box is taken as it is.
+  const ApeEstimate exact =
+      estimator.EstimateFromBox(image, camera::PinholeCamera(K), {detected, 0.8}, false);
+  EXPECT_EQ(exact.pose.box.x_min, detected.x_min);
+  EXPECT_EQ(exact.pose.box.y_max, detected.y_max);
+  EXPECT_NEAR(exact.tz_m, DepthFromNormalised(normalised, first, K, D), 1e-6);
 }
 
 TEST_F(ApeTrainTest, PosesDoNotDependOnTheCameraMatrix) {

@@ -143,7 +143,9 @@ struct ApeSample {
   Eigen::Vector2d detector_centre_px = Eigen::Vector2d::Zero();
   Eigen::Vector2d detector_size_px = Eigen::Vector2d::Zero();
   /// The crop, crop_size_px square CV_8UC3 BGR, and the rotation network's crop (cut with
-  /// rotation_window), masked outside the box unless mask_outside_box is false.
+  /// rotation_window), masked unless mask_outside_box is false outside the box the estimator
+  /// would have cut it around: centred, with the object's size, the object off centre by the
+  /// window's jitter (the detector's error).
   cv::Mat crop;
   cv::Mat rotation_crop;
   /// The crop's window in the image (whole pixels).

@@ -95,14 +95,16 @@ class ApeEstimator : public io::PoseEstimator {
   /// only for a non-finite output.
   std::optional<Detection> Detect(const cv::Mat& image_bgr);
   /// The pose networks on the crop around `box`, with `camera` (its size must equal the
-  /// image's; throws std::invalid_argument naming both sizes otherwise).
+  /// image's; throws std::invalid_argument naming both sizes otherwise). With `refine_box`
+  /// the crop is cut again around the depth network's box (box_refinements times); without,
+  /// the box is taken as exact (true boxes).
   ApeEstimate EstimateFromBox(const cv::Mat& image_bgr, const camera::PinholeCamera& camera,
-                              const Detection& detection);
+                              const Detection& detection, bool refine_box = true);
   /// The whole pipeline with `detector` (nullptr: the learned one). nullopt when the detector
   /// finds nothing.
   std::optional<ApeEstimate> EstimateFull(const cv::Mat& image_bgr,
                                           const camera::PinholeCamera& camera,
-                                          Detector* detector = nullptr);
+                                          Detector* detector = nullptr, bool refine_box = true);
 
   /// io::PoseEstimator: EstimateFull with the learned detector (zero or one estimate).
   std::vector<io::PoseEstimate> Estimate(const cv::Mat& image_bgr,
@@ -135,8 +137,8 @@ struct BopPredictOptions {
   /// Stop after this many images (0: all).
   int64_t max_images = 0;
   /// Crop around the ground-truth box of the model's object (scene_gt_info.json bbox_visib)
-  /// instead of the detector's: measures the pose networks alone. Images without that box
-  /// are skipped.
+  /// instead of the detector's, taken as exact (no box refinement): measures the pose
+  /// networks alone. Images without that box are skipped.
   bool ground_truth_boxes = false;
   /// Estimates with a lower score are not returned as predictions (they still reach
   /// `on_image`).
