@@ -38,7 +38,7 @@ struct DemoOptions {
   std::vector<std::string> objects = {"drill", "pliers", "tool"};
   int frames = 600;
   int test_frames = 120;
-  int64_t steps = 700;
+  int64_t steps = 800;
   int64_t seed = 1;
   std::string config;
   int overlays = 12;

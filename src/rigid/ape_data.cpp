@@ -581,9 +581,14 @@ ApeSample ApeSampler::Make(int64_t index, core::Rng& rng) const {
   const CutSettings settings{net, data, s.backgrounds, s.training};
   const CutCrop pose =
       Cut(settings, record, camera, image, mask, blend, data.crop_shift, data.crop_scale, rng);
-  const CutCrop rotation = s.training ? Cut(settings, record, camera, image, mask, blend,
-                                            data.rotation_crop_shift, data.rotation_crop_scale, rng)
-                                      : pose;
+  // The same jitter for both (the default) needs one crop: a second blend costs ~40% of a
+  // training step.
+  const bool own_rotation_crop = s.training && (data.rotation_crop_shift != data.crop_shift ||
+                                                data.rotation_crop_scale != data.crop_scale);
+  const CutCrop rotation = own_rotation_crop
+                               ? Cut(settings, record, camera, image, mask, blend,
+                                     data.rotation_crop_shift, data.rotation_crop_scale, rng)
+                               : pose;
   sample.window = pose.window;
   sample.crop = pose.crop;
   sample.origin_in_crop_px = pose.origin_in_crop_px;

@@ -859,6 +859,9 @@ TEST(ApeSampler, TrainingJittersWithinTheConfiguredRanges) {
   ApeDataConfig data;
   data.cache_images = true;
   data.crop_rotation_deg = 0.0;  // The roll moves the targets; see TrainingRoll... below.
+  // A wider jitter for the position and depth crop gives the rotation network its own crop.
+  data.crop_shift = 0.15;
+  data.crop_scale = 0.3;
   const ApeSampler sampler({fixture.record}, network, data, BackgroundSource::Procedural(),
                            fixture.diameter_m, true);
   const CropWindow unjittered = CropAroundBox(fixture.record.box, network.crop_context);
@@ -893,6 +896,19 @@ TEST(ApeSampler, TrainingJittersWithinTheConfiguredRanges) {
   }
   ASSERT_LT(data.rotation_crop_shift, data.crop_shift);
   ASSERT_LT(data.rotation_crop_scale, data.crop_scale);
+  int own_rotation_windows = 0;
+  for (const ApeSample& sample : samples) {
+    if (!SameWindow(sample.rotation_window, sample.window)) ++own_rotation_windows;
+  }
+  EXPECT_GE(own_rotation_windows, 8);
+  // With the default (equal) jitters both networks share one crop.
+  const ApeSampler shared({fixture.record}, network, ApeDataConfig{},
+                          BackgroundSource::Procedural(), fixture.diameter_m, true);
+  for (uint64_t seed = 0; seed < 4; ++seed) {
+    core::Rng rng(seed);
+    const ApeSample sample = shared.Make(0, rng);
+    EXPECT_TRUE(SameWindow(sample.rotation_window, sample.window));
+  }
   // Different seeds draw different samples; the same seed the same one.
   int distinct_windows = 0;
   for (size_t i = 1; i < samples.size(); ++i) {

@@ -149,11 +149,14 @@ struct ApeDataConfig {
   /// Largest shift of the position and depth networks' training crop's centre, as a fraction
   /// of the crop side, in [0, 0.5]: it stands for the detector's error, which the depth
   /// network's box outputs learn to undo.
-  double crop_shift = 0.15;
+  double crop_shift = 0.08;
   /// Largest change of that crop's side (a factor within exp(+-crop_scale)), in [0, 0.5].
-  double crop_scale = 0.3;
-  /// The same for the rotation network's crop, which is cut around the refined box: its
-  /// smaller error.
+  double crop_scale = 0.12;
+  /// The same for the rotation network's crop. When they differ from crop_shift and
+  /// crop_scale the rotation network gets a crop of its own (a second blend: a training step
+  /// ~40% slower on 2 cores), e.g. crop_shift 0.15 and crop_scale 0.3 for a refinement that
+  /// undoes larger detector errors with the rotation crop kept at 0.08 and 0.12 (wide jitter
+  /// costs the rotation network accuracy; docs/BENCHMARKS.md).
   double rotation_crop_shift = 0.08;
   double rotation_crop_scale = 0.12;
   /// Largest in-plane rotation of a training crop about its centre (deg), in [0, 180]: the
