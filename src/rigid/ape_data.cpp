@@ -56,6 +56,13 @@ cv::Mat ToBoxMask(cv::Size size, const geometry::Box2& box) {
   return mask;
 }
 
+// `crop` with every pixel outside `box_in_crop` (crop pixels) set to zero.
+cv::Mat MaskOutsideCropBox(const cv::Mat& crop, const geometry::Box2& box_in_crop) {
+  cv::Mat masked = cv::Mat::zeros(crop.size(), crop.type());
+  crop.copyTo(masked, ToBoxMask(crop.size(), box_in_crop));
+  return masked;
+}
+
 // Blends the non-zero region of `mask` (dilated by `dilation_px`) of `image` onto a background
 // drawn from `backgrounds`.
 cv::Mat BlendOnto(const cv::Mat& image, const cv::Mat& mask, const BackgroundSource& backgrounds,
@@ -166,9 +173,7 @@ cv::Mat CropImage(const cv::Mat& image, const CropWindow& window, int crop_size,
 }
 
 cv::Mat MaskOutsideBox(const cv::Mat& crop, const CropWindow& window, const geometry::Box2& box) {
-  cv::Mat masked = cv::Mat::zeros(crop.size(), crop.type());
-  crop.copyTo(masked, ToBoxMask(crop.size(), window.BoxToCrop(box, crop.cols)));
-  return masked;
+  return MaskOutsideCropBox(crop, window.BoxToCrop(box, crop.cols));
 }
 
 Eigen::Vector2d ImageToRegion(const Eigen::Vector2d& image_px, const cv::Rect& region,
@@ -421,12 +426,6 @@ struct CutCrop {
   Eigen::Matrix3d rotation_target = Eigen::Matrix3d::Identity();
 };
 
-cv::Mat MaskOutsideCropBox(const cv::Mat& crop, const geometry::Box2& box_in_crop) {
-  cv::Mat masked = cv::Mat::zeros(crop.size(), crop.type());
-  crop.copyTo(masked, ToBoxMask(crop.size(), box_in_crop));
-  return masked;
-}
-
 // What Cut() needs of the sampler.
 struct CutSettings {
   const ApeNetworkConfig& net;
@@ -443,8 +442,8 @@ CutCrop Cut(const CutSettings& s, const ApeImageRecord& record, const camera::Pi
   const ApeNetworkConfig& net = s.net;
   const ApeDataConfig& data = s.data;
   CutCrop out;
-  const CropWindow centred = RoundToPixels(CropAroundBox(record.box, net.crop_context));
   CropWindow window = CropAroundBox(record.box, net.crop_context);
+  const CropWindow centred = RoundToPixels(window);
   if (s.training) {
     window.centre_px +=
         Eigen::Vector2d(rng.Uniform(-1.0, 1.0), rng.Uniform(-1.0, 1.0)) * (shift * window.side_px);
@@ -575,9 +574,9 @@ ApeSample ApeSampler::Make(int64_t index, core::Rng& rng) const {
             : detector_image;
   }
 
-  // Two crops: the position and depth networks' jittered as the detector's boxes err (they
-  // also learn to read the box, which refines the detector's), the rotation network's as the
-  // refined boxes err. Validation cuts one crop around the true box for all three.
+  // The position and depth networks' crop, jittered as the detector's boxes err (they also
+  // learn to read the box, which refines the detector's), and the rotation network's, which
+  // is the same crop unless its jitter differs. Validation cuts one crop around the true box.
   const CutSettings settings{net, data, s.backgrounds, s.training};
   const CutCrop pose =
       Cut(settings, record, camera, image, mask, blend, data.crop_shift, data.crop_scale, rng);
