@@ -1,15 +1,20 @@
 #!/usr/bin/python3
 """A copy of a BOP split whose scene_gt_info boxes are the projected 3D box's bounds.
 
-    /usr/bin/python3 bench/bop_projected_box_split.py SPLIT OUT
+    /usr/bin/python3 bench/bop_projected_box_split.py SPLIT OUT [SHIFT [SEED]]
 
 sim-capture's ground truth (like BOP's) boxes the silhouette, while `capture` labels, and so
 the learned detector and the crops the pose networks train on, box the projected 3D box.
 `graspose eval --ground-truth-boxes` on OUT scores the pose networks with the boxes they were
 trained around. Images and masks are linked, not copied. Needs numpy.
+
+SHIFT (default 0) moves every box's centre by SHIFT x the crop side (1.3 x the box's longer
+side) in a random direction (numpy seed SEED, default 1), keeping its size: how a model's
+errors grow with a detector's box error, with `eval --ground-truth-boxes` on OUT.
 """
 import itertools
 import json
+import math
 import os
 import shutil
 import sys
@@ -17,7 +22,8 @@ import sys
 import numpy as np
 
 
-def main(split, out):
+def main(split, out, shift=0.0, seed=1):
+    rng = np.random.default_rng(seed)
     if os.path.exists(out):
         sys.exit(f"{out} exists; choose a new folder")
     shutil.copytree(split, out, symlinks=True,
@@ -52,6 +58,11 @@ def main(split, out):
                 y0 = max(0.0, uv[:, 1].min())
                 x1 = min(float(width), uv[:, 0].max() + 1.0)
                 y1 = min(float(height), uv[:, 1].max() + 1.0)
+                if shift > 0.0:
+                    side = 1.3 * max(x1 - x0, y1 - y0)
+                    angle = rng.uniform(0.0, 2.0 * math.pi)
+                    dx, dy = shift * side * math.cos(angle), shift * side * math.sin(angle)
+                    x0, x1, y0, y1 = x0 + dx, x1 + dx, y0 + dy, y1 + dy
                 box = [int(round(x0)), int(round(y0)), int(round(x1 - x0)), int(round(y1 - y0))]
                 entry["bbox_obj"] = box
                 entry["bbox_visib"] = box
@@ -59,6 +70,7 @@ def main(split, out):
 
 
 if __name__ == "__main__":
-    if len(sys.argv) != 3:
+    if len(sys.argv) not in (3, 4, 5):
         sys.exit(__doc__)
-    main(sys.argv[1], sys.argv[2])
+    main(sys.argv[1], sys.argv[2], float(sys.argv[3]) if len(sys.argv) > 3 else 0.0,
+         int(sys.argv[4]) if len(sys.argv) > 4 else 1)

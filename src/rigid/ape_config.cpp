@@ -125,8 +125,8 @@ ApeNetworkConfig ApeNetworkPreset(const std::string& preset) {
     config.detector_width_px = 128;
     config.detector_height_px = 96;
     config.detector.stacks = 1;
-    config.detector.depth = 2;
-    config.detector.channels = 16;
+    config.detector.depth = 3;
+    config.detector.channels = 32;
     config.crop_size_px = 64;
     config.position.stacks = 2;
     config.position.depth = 3;
@@ -254,6 +254,11 @@ void ApeDataConfig::ValidateOrThrow() const {
                      kWhere << "keep_background_probability (" << keep_background_probability
                             << ") must lie in [0, 1]");
   blend.ValidateOrThrow();
+  GRASPOSE_CHECK_ARG(InRange(blend_box_probability, 0.0, 1.0), kWhere << "blend_box_probability ("
+                                                                      << blend_box_probability
+                                                                      << ") must lie in [0, 1]");
+  GRASPOSE_CHECK_ARG(InRange(blend_box_margin, 0.0, 2.0),
+                     kWhere << "blend_box_margin (" << blend_box_margin << ") must lie in [0, 2]");
   GRASPOSE_CHECK_ARG(InRange(crop_shift, 0.0, 0.5),
                      kWhere << "crop_shift (" << crop_shift << ") must lie in [0, 0.5]");
   GRASPOSE_CHECK_ARG(InRange(crop_scale, 0.0, 0.5),
@@ -277,6 +282,8 @@ json ToJson(const ApeDataConfig& config) {
   return {{"backgrounds_dir", config.backgrounds_dir},
           {"keep_background_probability", config.keep_background_probability},
           {"blend", ToJson(config.blend)},
+          {"blend_box_probability", config.blend_box_probability},
+          {"blend_box_margin", config.blend_box_margin},
           {"crop_shift", config.crop_shift},
           {"crop_scale", config.crop_scale},
           {"rotation_crop_shift", config.rotation_crop_shift},
@@ -296,6 +303,8 @@ ApeDataConfig ApeDataConfigFromJson(const json& document, const std::string& sou
     config.blend = AugmentConfigFromJson(Overlay(ToJson(config.blend), *blend, source + ": blend"),
                                          source + ": blend");
   }
+  fields.ReadIfPresent("blend_box_probability", &config.blend_box_probability);
+  fields.ReadIfPresent("blend_box_margin", &config.blend_box_margin);
   fields.ReadIfPresent("crop_shift", &config.crop_shift);
   fields.ReadIfPresent("crop_scale", &config.crop_scale);
   fields.ReadIfPresent("rotation_crop_shift", &config.rotation_crop_shift);

@@ -435,10 +435,11 @@ struct CutSettings {
 };
 
 // The crop around the record's box, in training shifted by up to `shift` x its side and scaled
-// by up to exp(+-scale), blended, jittered and rolled (crop_rotation_deg).
+// by up to exp(+-scale), blended (the non-zero region of `blend_region`, unless it is empty),
+// jittered and rolled (crop_rotation_deg). `mask` is the object's, for the rolled box.
 CutCrop Cut(const CutSettings& s, const ApeImageRecord& record, const camera::PinholeCamera& camera,
-            const cv::Mat& image, const cv::Mat& mask, bool blend, double shift, double scale,
-            core::Rng& rng) {
+            const cv::Mat& image, const cv::Mat& mask, const cv::Mat& blend_region, double shift,
+            double scale, core::Rng& rng) {
   const ApeNetworkConfig& net = s.net;
   const ApeDataConfig& data = s.data;
   CutCrop out;
@@ -454,8 +455,8 @@ CutCrop Cut(const CutSettings& s, const ApeImageRecord& record, const camera::Pi
   const int size = net.crop_size_px;
   cv::Mat crop = CropImage(image, window, size, false);
   const cv::Mat crop_mask = CropImage(mask, window, size, true);
-  if (blend) {
-    crop = BlendOnto(crop, crop_mask, s.backgrounds, data.blend,
+  if (!blend_region.empty()) {
+    crop = BlendOnto(crop, CropImage(blend_region, window, size, true), s.backgrounds, data.blend,
                      data.blend.mask_dilation_px * size / window.side_px, rng);
   }
   if (s.training) crop = ApplyPhotometricJitter(crop, SamplePhotometricJitter(data.blend, rng));
@@ -530,6 +531,21 @@ ApeSample ApeSampler::Make(int64_t index, core::Rng& rng) const {
   // Validation always blends (unseen backgrounds); training keeps the capture background with
   // keep_background_probability.
   const bool blend = !s.training || !rng.Bernoulli(data.keep_background_probability);
+  // What is pasted onto the background: the object's mask or a rectangle around its box
+  // (blend_box_probability), empty when the capture background is kept.
+  cv::Mat blend_region;
+  if (blend) {
+    blend_region = mask;
+    if (data.blend_box_probability > 0.0 && rng.Bernoulli(data.blend_box_probability)) {
+      const double reach =
+          data.blend_box_margin * std::max(record.box.Width(), record.box.Height());
+      const double left = rng.Uniform(0.0, reach), top = rng.Uniform(0.0, reach);
+      const double right = rng.Uniform(0.0, reach), bottom = rng.Uniform(0.0, reach);
+      blend_region = ToBoxMask(image.size(),
+                               geometry::Box2{record.box.x_min - left, record.box.y_min - top,
+                                              record.box.x_max + right, record.box.y_max + bottom});
+    }
+  }
   const std::optional<Eigen::Vector2d> origin_px = camera.Project(record.X_CO.translation());
   GRASPOSE_CHECK_ARG(origin_px.has_value(), core::Quote(record.rgb_path.string())
                                                 << ": the object origin is behind the camera");
@@ -554,7 +570,7 @@ ApeSample ApeSampler::Make(int64_t index, core::Rng& rng) const {
     }
     cv::Mat detector_image = ResizeRegion(image, region, out, false);
     if (blend) {
-      const cv::Mat detector_mask = ResizeRegion(mask, region, out, true);
+      const cv::Mat detector_mask = ResizeRegion(blend_region, region, out, true);
       const double scale = static_cast<double>(out.width) / region.width;
       detector_image = BlendOnto(detector_image, detector_mask, s.backgrounds, data.blend,
                                  data.blend.mask_dilation_px * scale, rng);
@@ -578,14 +594,14 @@ ApeSample ApeSampler::Make(int64_t index, core::Rng& rng) const {
   // learn to read the box, which refines the detector's), and the rotation network's, which
   // is the same crop unless its jitter differs. Validation cuts one crop around the true box.
   const CutSettings settings{net, data, s.backgrounds, s.training};
-  const CutCrop pose =
-      Cut(settings, record, camera, image, mask, blend, data.crop_shift, data.crop_scale, rng);
+  const CutCrop pose = Cut(settings, record, camera, image, mask, blend_region, data.crop_shift,
+                           data.crop_scale, rng);
   // The same jitter for both (the default) needs one crop: a second blend costs ~40% of a
   // training step.
   const bool own_rotation_crop = s.training && (data.rotation_crop_shift != data.crop_shift ||
                                                 data.rotation_crop_scale != data.crop_scale);
   const CutCrop rotation = own_rotation_crop
-                               ? Cut(settings, record, camera, image, mask, blend,
+                               ? Cut(settings, record, camera, image, mask, blend_region,
                                      data.rotation_crop_shift, data.rotation_crop_scale, rng)
                                : pose;
   sample.window = pose.window;

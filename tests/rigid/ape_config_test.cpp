@@ -63,6 +63,8 @@ ApeTrainConfig UnusualTrainConfig() {
   config.data.crop_shift = 0.05;
   config.data.crop_scale = 0.2;
   config.data.crop_rotation_deg = 7.5;
+  config.data.blend_box_probability = 0.75;
+  config.data.blend_box_margin = 0.6;
   config.data.detector_zoom = 1.7;
   config.data.val_fraction = 0.25;
   config.data.cache_images = false;
@@ -209,6 +211,8 @@ TEST(ApeDataConfigJson, RoundTripsExactly) {
   EXPECT_EQ(read.blend.blend_mode, BlendModeChoice::kMixed);
   EXPECT_FALSE(read.cache_images);
   EXPECT_EQ(read.crop_rotation_deg, 7.5);
+  EXPECT_EQ(read.blend_box_probability, 0.75);
+  EXPECT_EQ(read.blend_box_margin, 0.6);
   EXPECT_EQ(ToJson(ApeDataConfigFromJson(json::object(), "data.json")), ToJson(ApeDataConfig{}));
 }
 
@@ -388,6 +392,10 @@ TEST(ApeTrainConfigJson, BadValuesNameTheFieldAndValue) {
   EXPECT_THAT(TrainMessage({{"data", {{"crop_shift", 0.6}}}}), HasSubstr("crop_shift (0.6)"));
   EXPECT_THAT(TrainMessage({{"data", {{"crop_rotation_deg", 200}}}}),
               HasSubstr("crop_rotation_deg (200)"));
+  EXPECT_THAT(TrainMessage({{"data", {{"blend_box_probability", 1.5}}}}),
+              HasSubstr("blend_box_probability (1.5)"));
+  EXPECT_THAT(TrainMessage({{"data", {{"blend_box_margin", -0.1}}}}),
+              HasSubstr("blend_box_margin (-0.1)"));
   EXPECT_THAT(TrainMessage({{"preset", "tiny"}}),
               AllOf(HasSubstr("\"tiny\""), HasSubstr("\"cpu\""), HasSubstr("\"thesis\"")));
   EXPECT_THAT(TrainMessage({{"network", {{"rotation_frame", "object"}}}}),

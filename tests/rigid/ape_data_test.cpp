@@ -1070,6 +1070,84 @@ TEST(ApeSampler, RolledCropBoxIsTheBoxOfTheRolledMask) {
   }
 }
 
+// Pearson correlation of the horizontal differences of `a` and `b` (grey) over `where`.
+double GradientCorrelation(const cv::Mat& a, const cv::Mat& b, const cv::Mat& where) {
+  cv::Mat ga, gb;
+  cv::cvtColor(a, ga, cv::COLOR_BGR2GRAY);
+  cv::cvtColor(b, gb, cv::COLOR_BGR2GRAY);
+  double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
+  int n = 0;
+  for (int r = 0; r < where.rows; ++r) {
+    for (int c = 0; c + 1 < where.cols; ++c) {
+      if (where.at<uint8_t>(r, c) == 0 || where.at<uint8_t>(r, c + 1) == 0) continue;
+      const double x = ga.at<uint8_t>(r, c + 1) - ga.at<uint8_t>(r, c);
+      const double y = gb.at<uint8_t>(r, c + 1) - gb.at<uint8_t>(r, c);
+      sa += x, sb += y, saa += x * x, sbb += y * y, sab += x * y, ++n;
+    }
+  }
+  const double cov = sab - sa * sb / n;
+  return cov / std::sqrt((saa - sa * sa / n) * (sbb - sb * sb / n));
+}
+
+TEST(ApeSampler, BlendBoxPastesTheRectangleAroundTheBoxInsteadOfTheMask) {
+  // A disc (the object's mask) on a striped table: the box's corners, outside the disc, show
+  // the stripes in the capture and keep them only when the pasted region is the box.
+  const TempDir dir;
+  const camera::Intrinsics K = TestIntrinsics();
+  const int u = 150, v = 110, radius = 30;
+  const double z = 0.5;
+  ApeImageRecord record;
+  record.intrinsics = K;
+  record.X_CO = ObjectPose(Eigen::Vector3d(0.4, -0.3, 0.2),
+                           Eigen::Vector3d((u - K.cx) * z / K.fx, (v - K.cy) * z / K.fy, z));
+  record.box = {static_cast<double>(u - radius), static_cast<double>(v - radius),
+                static_cast<double>(u + radius + 1), static_cast<double>(v + radius + 1)};
+  record.rgb_path = dir / "disc.png";
+  record.mask_path = dir / "disc_mask.png";
+  cv::Mat image(K.height_px, K.width_px, CV_8UC3, cv::Scalar::all(40));
+  for (int c = 0; c < K.width_px; c += 8) {
+    image.colRange(c, std::min(c + 4, K.width_px)).setTo(cv::Scalar::all(220));
+  }
+  cv::Mat mask = cv::Mat::zeros(K.height_px, K.width_px, CV_8UC1);
+  cv::circle(mask, cv::Point(u, v), radius, cv::Scalar(255), cv::FILLED);
+  image.setTo(cv::Scalar(30, 90, 200), mask);
+  io::WriteImage(record.rgb_path, image);
+  io::WriteImage(*record.mask_path, mask);
+
+  const ApeNetworkConfig network = SamplerNetwork();
+  const int size = network.crop_size_px;
+  ApeDataConfig data;
+  data.blend.mask_dilation_px = 0;
+  data.blend.blend_mode = BlendModeChoice::kNormal;
+  data.blend_box_margin = 0.0;
+  auto corner_correlation = [&](double box_probability) {
+    data.blend_box_probability = box_probability;
+    // Validation samples always blend and are not jittered.
+    const ApeSampler sampler({record}, network, data, BackgroundSource::Procedural(),
+                             ObjectBox().Diameter(), false);
+    core::Rng rng(11);
+    const ApeSample sample = sampler.Make(0, rng);
+    // The box's corners in the crop: inside the box, 2 crop px away from its edges and from
+    // the disc.
+    const double scale = size / sample.window.side_px;
+    const geometry::Box2 box = sample.window.BoxToCrop(record.box, size);
+    const Eigen::Vector2d centre = sample.window.ImageToCrop(Eigen::Vector2d(u, v), size);
+    cv::Mat corners = cv::Mat::zeros(size, size, CV_8UC1);
+    for (int r = 0; r < size; ++r) {
+      for (int c = 0; c < size; ++c) {
+        const bool inside = c > box.x_min + 2 && c + 1 < box.x_max - 2 && r > box.y_min + 2 &&
+                            r + 1 < box.y_max - 2;
+        const bool off_disc = (Eigen::Vector2d(c, r) - centre).norm() > radius * scale + 2;
+        if (inside && off_disc) corners.at<uint8_t>(r, c) = 255;
+      }
+    }
+    EXPECT_GT(cv::countNonZero(corners), 40);
+    return GradientCorrelation(sample.crop, CropImage(image, sample.window, size, false), corners);
+  };
+  EXPECT_GT(corner_correlation(1.0), 0.9);  // The stripes came along with the box.
+  EXPECT_LT(corner_correlation(0.0), 0.5);  // Only the disc was pasted.
+}
+
 TEST(ApeSampler, RejectsAnImageWhoseSizeDiffersFromItsScene) {
   const TempDir dir;
   const fs::path split = dir / "train";

@@ -89,7 +89,8 @@ struct ApeNetworkConfig {
 };
 
 /// The preset network sizes: "cpu" (default; chosen by measurement for 2 CPU cores: crops of
-/// 64 px, ResNet-18 of base width 16, two small hourglasses, a 128 x 96 detector) and "thesis"
+/// 64 px, ResNet-18 of base width 16, a two-stack hourglass of 32 channels, a 128 x 96 detector
+/// hourglass of depth 3 and 32 channels) and "thesis"
 /// (ResNet-152 of base width 64, two stacks of depth 4 with 256 channels, 256 px crops, a
 /// 512 x 384 detector). Throws std::invalid_argument naming the preset and the choices.
 ApeNetworkConfig ApeNetworkPreset(const std::string& preset);
@@ -146,6 +147,15 @@ struct ApeDataConfig {
   /// Blend mode, mask source, mask dilation and photometric jitter ranges, as `augment` uses
   /// them (only those fields are read). A config file's "blend" fields go over these defaults.
   AugmentConfig blend = DefaultApeBlend();
+  /// Probability that a blended sample pastes a rectangle around the object's box instead of
+  /// its mask (dilated by blend.mask_dilation_px), in [0, 1]. A capture's mask is the hull of
+  /// the projected 3D box: pasted as is, the cut-out's outline (board and table around the
+  /// object) traces the box the detector must find and the view the rotation network must
+  /// read, a cue that images of a real scene do not have.
+  double blend_box_probability = 0.5;
+  /// Largest margin of that rectangle beyond the box, on each side drawn on its own, as a
+  /// fraction of the box's longer side, in [0, 2].
+  double blend_box_margin = 0.3;
   /// Largest shift of the position and depth networks' training crop's centre, as a fraction
   /// of the crop side, in [0, 0.5]: it stands for the detector's error, which the depth
   /// network's box outputs learn to undo.
