@@ -23,6 +23,7 @@ struct EvalOptions {
   std::string device = "auto";
   std::vector<int> obj_ids;
   bool ground_truth_boxes = false;
+  bool refine_boxes = false;
   double min_visib_fract = 0.1;
   int64_t max_images = 0;
 };
@@ -63,6 +64,11 @@ Command RegisterEvalCommand(CLI::App& parent, GlobalOptions& options) {
                         "With --model: crop around the true 2D boxes (scores the pose networks "
                         "without the detector)");
   command.app
+      ->add_flag("--refine-boxes", settings->refine_boxes,
+                 "With --ground-truth-boxes: let the model refine the true boxes as it refines "
+                 "the detector's (measures the refinement)")
+      ->needs("--ground-truth-boxes");
+  command.app
       ->add_option("--min-visib-fract", settings->min_visib_fract,
                    "Skip instances less visible than this")
       ->capture_default_str();
@@ -87,6 +93,7 @@ Command RegisterEvalCommand(CLI::App& parent, GlobalOptions& options) {
       rigid::BopPredictOptions predict_options;
       predict_options.max_images = settings->max_images;
       predict_options.ground_truth_boxes = settings->ground_truth_boxes;
+      predict_options.refine_ground_truth_boxes = settings->refine_boxes;
       core::ProgressOptions progress;
       progress.quiet = options.quiet;
       predictions = rigid::PredictBopSplit(estimator, split, predict_options, {}, progress);

@@ -126,7 +126,7 @@ ApeNetworkConfig ApeNetworkPreset(const std::string& preset) {
     config.detector_height_px = 96;
     config.detector.stacks = 1;
     config.detector.depth = 3;
-    config.detector.channels = 32;
+    config.detector.channels = 16;
     config.crop_size_px = 64;
     config.position.stacks = 2;
     config.position.depth = 3;

@@ -246,9 +246,9 @@ std::vector<PosePrediction> PredictBopSplit(
       }
       const cv::Mat image = io::ReadColorImage(*rgb);
       const camera::PinholeCamera camera(entry.camera.ToIntrinsics(image.cols, image.rows));
-      const std::optional<ApeEstimate> estimate =
-          estimator.EstimateFull(image, camera, truth.has_value() ? &*truth : nullptr,
-                                 /*refine_box=*/!truth.has_value());
+      const std::optional<ApeEstimate> estimate = estimator.EstimateFull(
+          image, camera, truth.has_value() ? &*truth : nullptr,
+          /*refine_box=*/!truth.has_value() || options.refine_ground_truth_boxes);
       if (estimate.has_value() && estimate->pose.score >= options.min_score) {
         PosePrediction prediction;
         prediction.scene_id = scene.scene_id();

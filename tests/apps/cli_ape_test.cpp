@@ -116,6 +116,26 @@ TEST_F(CliApeTest, EvalWithTheModelWritesTheTables) {
     EXPECT_TRUE(std::filesystem::exists(Path("eval") + "/" + file)) << file;
   }
   EXPECT_THAT(io::ReadFileToString(Path("eval") + "/eval.md"), HasSubstr("box"));
+  // True boxes, taken as exact or refined by the model: the refined crops give other poses.
+  const std::string truth = "eval --model " + Path("model") + " --ground-truth " +
+                            Path("data/train") + " --ground-truth-boxes --quiet --out ";
+  ASSERT_EQ(RunCli(truth + Path("eval_exact")).exit_code, 0);
+  ASSERT_EQ(RunCli(truth + Path("eval_refined") + " --refine-boxes").exit_code, 0);
+  // The poses of results_ape.csv (each line without its last field, the time).
+  auto poses = [&](const std::string& dir) {
+    std::istringstream lines(io::ReadFileToString(Path(dir) + "/results_ape.csv"));
+    std::string line, out;
+    while (std::getline(lines, line)) out += line.substr(0, line.rfind(',')) + "\n";
+    return out;
+  };
+  const std::string exact = poses("eval_exact");
+  EXPECT_GT(exact.size(), 100u);
+  EXPECT_NE(poses("eval_refined"), exact);
+  // --refine-boxes needs --ground-truth-boxes.
+  const RunResult alone = RunCli("eval --model " + Path("model") + " --ground-truth " +
+                                 Path("data/train") + " --refine-boxes --out " + Path("eval_bad"));
+  EXPECT_EQ(alone.exit_code, 1);
+  EXPECT_THAT(alone.err, HasSubstr("--ground-truth-boxes"));
 }
 
 TEST_F(CliApeTest, BadInputsAreOneLineUserErrors) {

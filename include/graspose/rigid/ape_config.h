@@ -90,7 +90,7 @@ struct ApeNetworkConfig {
 
 /// The preset network sizes: "cpu" (default; chosen by measurement for 2 CPU cores: crops of
 /// 64 px, ResNet-18 of base width 16, a two-stack hourglass of 32 channels, a 128 x 96 detector
-/// hourglass of depth 3 and 32 channels) and "thesis"
+/// hourglass of depth 3 and 16 channels) and "thesis"
 /// (ResNet-152 of base width 64, two stacks of depth 4 with 256 channels, 256 px crops, a
 /// 512 x 384 detector). Throws std::invalid_argument naming the preset and the choices.
 ApeNetworkConfig ApeNetworkPreset(const std::string& preset);

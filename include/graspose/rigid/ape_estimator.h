@@ -140,6 +140,9 @@ struct BopPredictOptions {
   /// instead of the detector's, taken as exact (no box refinement): measures the pose
   /// networks alone. Images without that box are skipped.
   bool ground_truth_boxes = false;
+  /// With ground_truth_boxes: refine those boxes as the detector's are (box_refinements), to
+  /// measure the refinement from exact boxes.
+  bool refine_ground_truth_boxes = false;
   /// Estimates with a lower score are not returned as predictions (they still reach
   /// `on_image`).
   double min_score = 0.0;
