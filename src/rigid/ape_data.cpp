@@ -456,7 +456,10 @@ CutCrop Cut(const CutSettings& s, const ApeImageRecord& record, const camera::Pi
   cv::Mat crop = CropImage(image, window, size, false);
   const cv::Mat crop_mask = CropImage(mask, window, size, true);
   if (!blend_region.empty()) {
-    crop = BlendOnto(crop, CropImage(blend_region, window, size, true), s.backgrounds, data.blend,
+    // The region is mostly the mask itself, already cut.
+    const cv::Mat crop_region =
+        blend_region.data == mask.data ? crop_mask : CropImage(blend_region, window, size, true);
+    crop = BlendOnto(crop, crop_region, s.backgrounds, data.blend,
                      data.blend.mask_dilation_px * size / window.side_px, rng);
   }
   if (s.training) crop = ApplyPhotometricJitter(crop, SamplePhotometricJitter(data.blend, rng));

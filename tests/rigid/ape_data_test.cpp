@@ -1021,12 +1021,12 @@ TEST(ApeSampler, TrainingRollTurnsTheCropAndBothTargetsTogether) {
   }
 }
 
-// A rolled crop's box target is the box of the rolled object region, which for a round object
-// stays its diameter, not the bound of the rolled box's corners (up to 1.41 x wider).
-TEST(ApeSampler, RolledCropBoxIsTheBoxOfTheRolledMask) {
-  const TempDir dir;
+// A disc of `radius` px around the pixel (u, v), 0.5 m away (its origin projects onto the
+// centre), painted in `colour` over `image` (the table, changed in place); the image and the
+// disc's mask are written to `dir`, and the record names them.
+ApeImageRecord DiscRecord(const fs::path& dir, cv::Mat& image, const cv::Scalar& colour, int u,
+                          int v, int radius) {
   const camera::Intrinsics K = TestIntrinsics();
-  const int u = 150, v = 110, radius = 30;
   const double z = 0.5;
   ApeImageRecord record;
   record.intrinsics = K;
@@ -1036,12 +1036,22 @@ TEST(ApeSampler, RolledCropBoxIsTheBoxOfTheRolledMask) {
                 static_cast<double>(u + radius + 1), static_cast<double>(v + radius + 1)};
   record.rgb_path = dir / "disc.png";
   record.mask_path = dir / "disc_mask.png";
-  cv::Mat image(K.height_px, K.width_px, CV_8UC3, cv::Scalar::all(40));
   cv::Mat mask = cv::Mat::zeros(K.height_px, K.width_px, CV_8UC1);
   cv::circle(mask, cv::Point(u, v), radius, cv::Scalar(255), cv::FILLED);
-  image.setTo(cv::Scalar::all(200), mask);
+  image.setTo(colour, mask);
   io::WriteImage(record.rgb_path, image);
   io::WriteImage(*record.mask_path, mask);
+  return record;
+}
+
+// A rolled crop's box target is the box of the rolled object region, which for a round object
+// stays its diameter, not the bound of the rolled box's corners (up to 1.41 x wider).
+TEST(ApeSampler, RolledCropBoxIsTheBoxOfTheRolledMask) {
+  const TempDir dir;
+  const camera::Intrinsics K = TestIntrinsics();
+  const int u = 150, v = 110, radius = 30;
+  cv::Mat image(K.height_px, K.width_px, CV_8UC3, cv::Scalar::all(40));
+  const ApeImageRecord record = DiscRecord(dir.path(), image, cv::Scalar::all(200), u, v, radius);
 
   ApeDataConfig data;
   data.crop_rotation_deg = 45.0;
@@ -1095,24 +1105,12 @@ TEST(ApeSampler, BlendBoxPastesTheRectangleAroundTheBoxInsteadOfTheMask) {
   const TempDir dir;
   const camera::Intrinsics K = TestIntrinsics();
   const int u = 150, v = 110, radius = 30;
-  const double z = 0.5;
-  ApeImageRecord record;
-  record.intrinsics = K;
-  record.X_CO = ObjectPose(Eigen::Vector3d(0.4, -0.3, 0.2),
-                           Eigen::Vector3d((u - K.cx) * z / K.fx, (v - K.cy) * z / K.fy, z));
-  record.box = {static_cast<double>(u - radius), static_cast<double>(v - radius),
-                static_cast<double>(u + radius + 1), static_cast<double>(v + radius + 1)};
-  record.rgb_path = dir / "disc.png";
-  record.mask_path = dir / "disc_mask.png";
   cv::Mat image(K.height_px, K.width_px, CV_8UC3, cv::Scalar::all(40));
   for (int c = 0; c < K.width_px; c += 8) {
     image.colRange(c, std::min(c + 4, K.width_px)).setTo(cv::Scalar::all(220));
   }
-  cv::Mat mask = cv::Mat::zeros(K.height_px, K.width_px, CV_8UC1);
-  cv::circle(mask, cv::Point(u, v), radius, cv::Scalar(255), cv::FILLED);
-  image.setTo(cv::Scalar(30, 90, 200), mask);
-  io::WriteImage(record.rgb_path, image);
-  io::WriteImage(*record.mask_path, mask);
+  const ApeImageRecord record =
+      DiscRecord(dir.path(), image, cv::Scalar(30, 90, 200), u, v, radius);
 
   const ApeNetworkConfig network = SamplerNetwork();
   const int size = network.crop_size_px;
