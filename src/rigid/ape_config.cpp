@@ -19,6 +19,11 @@ constexpr internal::EnumName<RotationFrame> kRotationFrames[] = {
     {RotationFrame::kViewingRay, "viewing_ray"},
 };
 
+constexpr internal::EnumName<RotationCrop> kRotationCrops[] = {
+    {RotationCrop::kBox, "box"},
+    {RotationCrop::kDepth, "depth"},
+};
+
 bool InRange(double value, double low, double high) {
   return std::isfinite(value) && value >= low && value <= high;
 }
@@ -56,6 +61,21 @@ RotationFrame ParseRotationFrame(const std::string& text) {
   return internal::ParseEnumName(kRotationFrames, text, "rotation frame");
 }
 
+const char* RotationCropName(RotationCrop crop) {
+  switch (crop) {
+    case RotationCrop::kBox:
+      return "box";
+    case RotationCrop::kDepth:
+      return "depth";
+  }
+  GRASPOSE_CHECK_INTERNAL(false, "unknown RotationCrop " << static_cast<int>(crop));
+  return "";
+}
+
+RotationCrop ParseRotationCrop(const std::string& text) {
+  return internal::ParseEnumName(kRotationCrops, text, "rotation crop");
+}
+
 // ---------------------------------------------------------------------------------------------
 
 void ApeNetworkConfig::ValidateOrThrow() const {
@@ -70,6 +90,9 @@ void ApeNetworkConfig::ValidateOrThrow() const {
                      kWhere << "crop_size_px (" << crop_size_px << ") must lie in [32, 1024]");
   GRASPOSE_CHECK_ARG(InRange(crop_context, 1.0, 4.0),
                      kWhere << "crop_context (" << crop_context << ") must lie in [1, 4]");
+  GRASPOSE_CHECK_ARG(InRange(rotation_crop_context, 0.5, 4.0), kWhere << "rotation_crop_context ("
+                                                                      << rotation_crop_context
+                                                                      << ") must lie in [0.5, 4]");
   GRASPOSE_CHECK_ARG(std::isfinite(heatmap_sigma) && heatmap_sigma > 0.0 && heatmap_sigma <= 16.0,
                      kWhere << "heatmap_sigma (" << heatmap_sigma << ") must lie in (0, 16]");
   detector.ValidateOrThrow();
@@ -174,6 +197,8 @@ json ToJson(const ApeNetworkConfig& config) {
           {"box_refinements", config.box_refinements},
           {"rotation", learn::ToJson(config.rotation)},
           {"rotation_frame", RotationFrameName(config.rotation_frame)},
+          {"rotation_crop", RotationCropName(config.rotation_crop)},
+          {"rotation_crop_context", config.rotation_crop_context},
           {"heatmap_sigma", config.heatmap_sigma}};
 }
 
@@ -196,6 +221,8 @@ ApeNetworkConfig ApeNetworkConfigFromJson(const json& document, const std::strin
   config.rotation =
       learn::ResNetConfigFromJson(fields.RequiredValue("rotation"), source + ": rotation");
   io::ReadParsedIfPresent(fields, "rotation_frame", ParseRotationFrame, &config.rotation_frame);
+  io::ReadParsedIfPresent(fields, "rotation_crop", ParseRotationCrop, &config.rotation_crop);
+  fields.ReadIfPresent("rotation_crop_context", &config.rotation_crop_context);
   fields.ReadIfPresent("heatmap_sigma", &config.heatmap_sigma);
   fields.RejectUnknownKeys();
   io::ValidateConfigFrom(config, source);

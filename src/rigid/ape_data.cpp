@@ -124,7 +124,7 @@ CropWindow CropAroundBox(const geometry::Box2& box, double context) {
   GRASPOSE_CHECK_ARG(std::isfinite(context) && context > 0.0,
                      "CropAroundBox: context (" << context << ") must be positive");
   CropWindow window;
-  window.centre_px = Eigen::Vector2d(0.5 * (box.x_min + box.x_max), 0.5 * (box.y_min + box.y_max));
+  window.centre_px = box.Centre();
   window.side_px = context * std::max(box.Width(), box.Height());
   return window;
 }
@@ -202,6 +202,38 @@ double NormalisedDepth(double tz_m, const CropWindow& window, const camera::Intr
 double DepthFromNormalised(double normalised, const CropWindow& window, const camera::Intrinsics& K,
                            double diameter_m) {
   return normalised * diameter_m * MeanFocal(K) / window.side_px;
+}
+
+CropWindow CropAtDepth(const Eigen::Vector2d& centre_px, double tz_m, const camera::Intrinsics& K,
+                       double diameter_m, double context) {
+  GRASPOSE_CHECK_ARG(std::isfinite(tz_m) && tz_m > 0.0,
+                     "CropAtDepth: the depth (" << tz_m << " m) must be positive");
+  GRASPOSE_CHECK_ARG(
+      std::isfinite(diameter_m) && diameter_m > 0.0 && std::isfinite(context) && context > 0.0,
+      "CropAtDepth: diameter_m (" << diameter_m << ") and context (" << context
+                                  << ") must be positive");
+  // Bounded, so that a wildly wrong depth cannot ask for an enormous crop.
+  const double limit = 4.0 * std::max(K.width_px, K.height_px);
+  CropWindow window;
+  window.centre_px = centre_px;
+  window.side_px = std::clamp(context * diameter_m * MeanFocal(K) / tz_m, 4.0, limit);
+  return window;
+}
+
+cv::Mat MaskOutsideDisc(const cv::Mat& crop, double radius_px) {
+  cv::Mat disc = cv::Mat::zeros(crop.size(), CV_8U);
+  // Pixel (x, y) is kept when its centre lies within radius_px of the crop's centre.
+  const double cx = 0.5 * (crop.cols - 1), cy = 0.5 * (crop.rows - 1);
+  for (int y = 0; y < crop.rows; ++y) {
+    uint8_t* row = disc.ptr<uint8_t>(y);
+    for (int x = 0; x < crop.cols; ++x) {
+      const double dx = x - cx, dy = y - cy;
+      row[x] = dx * dx + dy * dy <= radius_px * radius_px ? 255 : 0;
+    }
+  }
+  cv::Mat masked = cv::Mat::zeros(crop.size(), crop.type());
+  crop.copyTo(masked, disc);
+  return masked;
 }
 
 Eigen::Matrix3d ViewingRayRotation(const camera::PinholeCamera& camera,
@@ -434,16 +466,16 @@ struct CutSettings {
   bool training;
 };
 
-// The crop around the record's box, in training shifted by up to `shift` x its side and scaled
-// by up to exp(+-scale), blended (the non-zero region of `blend_region`, unless it is empty),
-// jittered and rolled (crop_rotation_deg). `mask` is the object's, for the rolled box.
+// The crop `base`, in training shifted by up to `shift` x its side and scaled by up to
+// exp(+-scale), blended (the non-zero region of `blend_region`, unless it is empty), jittered
+// and rolled (crop_rotation_deg). `mask` is the object's, for the rolled box.
 CutCrop Cut(const CutSettings& s, const ApeImageRecord& record, const camera::PinholeCamera& camera,
-            const cv::Mat& image, const cv::Mat& mask, const cv::Mat& blend_region, double shift,
-            double scale, core::Rng& rng) {
+            const cv::Mat& image, const cv::Mat& mask, const cv::Mat& blend_region,
+            const CropWindow& base, double shift, double scale, core::Rng& rng) {
   const ApeNetworkConfig& net = s.net;
   const ApeDataConfig& data = s.data;
   CutCrop out;
-  CropWindow window = CropAroundBox(record.box, net.crop_context);
+  CropWindow window = base;
   const CropWindow centred = RoundToPixels(window);
   if (s.training) {
     window.centre_px +=
@@ -584,8 +616,7 @@ ApeSample ApeSampler::Make(int64_t index, core::Rng& rng) const {
         ImageToRegion(Eigen::Vector2d(record.box.x_max, record.box.y_max), region, out);
     geometry::Box2 box{top_left.x(), top_left.y(), bottom_right.x(), bottom_right.y()};
     box = box.Clip(out.width, out.height);
-    sample.detector_centre_px =
-        Eigen::Vector2d(0.5 * (box.x_min + box.x_max), 0.5 * (box.y_min + box.y_max));
+    sample.detector_centre_px = box.Centre();
     sample.detector_size_px = Eigen::Vector2d(box.Width(), box.Height());
     sample.detector_image =
         s.training
@@ -595,18 +626,25 @@ ApeSample ApeSampler::Make(int64_t index, core::Rng& rng) const {
 
   // The position and depth networks' crop, jittered as the detector's boxes err (they also
   // learn to read the box, which refines the detector's), and the rotation network's, which
-  // is the same crop unless its jitter differs. Validation cuts one crop around the true box.
+  // is the same crop unless it is cut at the object's depth or its jitter differs. Validation
+  // cuts its crops around the true box.
   const CutSettings settings{net, data, s.backgrounds, s.training};
-  const CutCrop pose = Cut(settings, record, camera, image, mask, blend_region, data.crop_shift,
-                           data.crop_scale, rng);
-  // The same jitter for both (the default) needs one crop: a second blend costs ~40% of a
-  // training step.
-  const bool own_rotation_crop = s.training && (data.rotation_crop_shift != data.crop_shift ||
-                                                data.rotation_crop_scale != data.crop_scale);
-  const CutCrop rotation = own_rotation_crop
-                               ? Cut(settings, record, camera, image, mask, blend_region,
-                                     data.rotation_crop_shift, data.rotation_crop_scale, rng)
-                               : pose;
+  const CutCrop pose =
+      Cut(settings, record, camera, image, mask, blend_region,
+          CropAroundBox(record.box, net.crop_context), data.crop_shift, data.crop_scale, rng);
+  // A crop of its own needs a second blend, which costs ~40% of a training step on 2 cores.
+  const bool depth_crop = net.rotation_crop == RotationCrop::kDepth;
+  const bool own_rotation_crop =
+      depth_crop || (s.training && (data.rotation_crop_shift != data.crop_shift ||
+                                    data.rotation_crop_scale != data.crop_scale));
+  const CropWindow rotation_base =
+      depth_crop ? CropAtDepth(record.box.Centre(), record.X_CO.translation().z(),
+                               record.intrinsics, s.diameter_m, net.rotation_crop_context)
+                 : CropAroundBox(record.box, net.crop_context);
+  const CutCrop rotation =
+      own_rotation_crop ? Cut(settings, record, camera, image, mask, blend_region, rotation_base,
+                              data.rotation_crop_shift, data.rotation_crop_scale, rng)
+                        : pose;
   sample.window = pose.window;
   sample.crop = pose.crop;
   sample.origin_in_crop_px = pose.origin_in_crop_px;
@@ -614,10 +652,15 @@ ApeSample ApeSampler::Make(int64_t index, core::Rng& rng) const {
   sample.normalised_depth =
       NormalisedDepth(record.X_CO.translation().z(), pose.window, record.intrinsics, s.diameter_m);
   sample.rotation_window = rotation.window;
-  // Masked as the estimator masks it: outside the box the crop was cut around.
-  sample.rotation_crop = net.mask_outside_box
-                             ? MaskOutsideCropBox(rotation.crop, rotation.estimated_box_in_crop)
-                             : rotation.crop;
+  // Masked as the estimator masks it: outside the disc of the object's diameter, or outside
+  // the box the crop was cut around.
+  if (!net.mask_outside_box) {
+    sample.rotation_crop = rotation.crop;
+  } else if (depth_crop) {
+    sample.rotation_crop = MaskOutsideDisc(rotation.crop, 0.5 * net.crop_size_px);
+  } else {
+    sample.rotation_crop = MaskOutsideCropBox(rotation.crop, rotation.estimated_box_in_crop);
+  }
   sample.rotation_target = rotation.rotation_target;
   return sample;
 }

@@ -54,8 +54,11 @@ ApeEstimator::ApeEstimator(const fs::path& model_dir, const std::string& device)
                                                               << " model, not an APE pose model");
   const std::string source = (dir / "manifest.json").string();
   const io::JsonFields fields(manifest.config, source + ": config");
-  state_->network_config = ApeNetworkConfigFromJson(
-      fields.RequiredValue("network"), source + ": config.network", ApeNetworkPreset("cpu"));
+  nlohmann::json network = fields.RequiredValue("network");
+  // Model folders from before the field cut the rotation crop around the box.
+  if (network.is_object() && !network.contains("rotation_crop")) network["rotation_crop"] = "box";
+  state_->network_config =
+      ApeNetworkConfigFromJson(network, source + ": config.network", ApeNetworkPreset("cpu"));
   state_->object = ObjectConfigFromJson(fields.RequiredValue("object"), source + ": config.object");
   state_->diameter_m = fields.Required<double>("diameter_m");
   GRASPOSE_CHECK_ARG(
@@ -134,29 +137,41 @@ ApeEstimate ApeEstimator::EstimateFromBox(const cv::Mat& image_bgr,
     if (!encoded.allFinite()) break;
     box = window.BoxToImage(DecodeCropBox(encoded, size), size);
   }
-  const cv::Mat rotation_crop = config.mask_outside_box ? MaskOutsideBox(crop, window, box) : crop;
-  const torch::Tensor R =
-      state_->network->ForwardRotation(ImagesToTensor({rotation_crop}, state_->device))
-          .cpu()
-          .to(torch::kFloat64);
   const torch::Tensor peak = learn::SubpixelPeak(heatmap.cpu());
-
   ApeEstimate estimate;
-  const Eigen::Vector2d in_crop =
-      HeatmapToInputPixels(Eigen::Vector2d(peak[0][0].item<double>(), peak[0][1].item<double>()));
-  estimate.centre_px = window.CropToImage(in_crop, size);
   const double normalised = depth[0][0].item<double>();
   // A non-positive depth cannot be turned into a pose; keep it tiny and positive so the pose
   // is reported (and fails every metric) instead of throwing.
   estimate.tz_m = std::max(
       1e-3, DepthFromNormalised(normalised, window, camera.intrinsics(), state_->diameter_m));
+
+  CropWindow rotation_window = window;
+  cv::Mat rotation_crop = crop;
+  if (config.rotation_crop == RotationCrop::kDepth) {
+    rotation_window = RoundToPixels(CropAtDepth(box.Centre(), estimate.tz_m, camera.intrinsics(),
+                                                state_->diameter_m, config.rotation_crop_context));
+    rotation_crop = CropImage(image_bgr, rotation_window, size, false);
+    if (config.mask_outside_box) {
+      rotation_crop = MaskOutsideDisc(rotation_crop, 0.5 * size);
+    }
+  } else if (config.mask_outside_box) {
+    rotation_crop = MaskOutsideBox(crop, window, box);
+  }
+  const torch::Tensor R =
+      state_->network->ForwardRotation(ImagesToTensor({rotation_crop}, state_->device))
+          .cpu()
+          .to(torch::kFloat64);
+
+  const Eigen::Vector2d in_crop =
+      HeatmapToInputPixels(Eigen::Vector2d(peak[0][0].item<double>(), peak[0][1].item<double>()));
+  estimate.centre_px = window.CropToImage(in_crop, size);
   Eigen::Matrix3d R_target;
   auto r = R.accessor<double, 3>();
   for (int row = 0; row < 3; ++row) {
     for (int col = 0; col < 3; ++col) R_target(row, col) = r[0][row][col];
   }
   const Eigen::Matrix3d R_CO =
-      RotationFromTarget(config.rotation_frame, R_target, camera, window.centre_px);
+      RotationFromTarget(config.rotation_frame, R_target, camera, rotation_window.centre_px);
   const Eigen::Vector3d t_CO = camera.PositionFromCentreAndDepth(estimate.centre_px, estimate.tz_m);
   estimate.pose.obj_id = state_->object.obj_id;
   estimate.pose.X_CO = geometry::RigidTransform::FromProjectedRotation(R_CO, t_CO);

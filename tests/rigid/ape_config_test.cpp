@@ -47,6 +47,8 @@ ApeNetworkConfig UnusualNetwork() {
   config.rotation.depth = 50;
   config.rotation.base_width = 6;
   config.rotation_frame = RotationFrame::kCamera;
+  config.rotation_crop = RotationCrop::kDepth;
+  config.rotation_crop_context = 1.35;
   config.heatmap_sigma = 1.75;
   config.ValidateOrThrow();
   return config;
@@ -150,6 +152,10 @@ TEST(RotationFrame, NamesRoundTripAndUnknownTextIsRejected) {
   EXPECT_THAT(
       MessageOf<std::invalid_argument>([] { ParseRotationFrame("object"); }),
       AllOf(HasSubstr("\"object\""), HasSubstr("\"camera\""), HasSubstr("\"viewing_ray\"")));
+  EXPECT_EQ(ParseRotationCrop(RotationCropName(RotationCrop::kBox)), RotationCrop::kBox);
+  EXPECT_EQ(ParseRotationCrop(RotationCropName(RotationCrop::kDepth)), RotationCrop::kDepth);
+  EXPECT_THAT(MessageOf<std::invalid_argument>([] { ParseRotationCrop("disc"); }),
+              AllOf(HasSubstr("\"disc\""), HasSubstr("\"box\""), HasSubstr("\"depth\"")));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -166,6 +172,8 @@ TEST(ApeNetworkConfigJson, RoundTripsExactlyWhateverTheBase) {
     EXPECT_EQ(read.crop_context, config.crop_context);
     EXPECT_EQ(read.heatmap_sigma, config.heatmap_sigma);
     EXPECT_EQ(read.rotation_frame, RotationFrame::kCamera);
+    EXPECT_EQ(read.rotation_crop, RotationCrop::kDepth);
+    EXPECT_EQ(read.rotation_crop_context, 1.35);
     EXPECT_FALSE(read.mask_outside_box);
     EXPECT_EQ(read.rotation.depth, 50);
     EXPECT_TRUE(read.depth.zero_init_residual);
@@ -368,6 +376,9 @@ TEST(ApeTrainConfigJson, BadValuesNameTheFieldAndValue) {
               HasSubstr("depth.input_channels (3)"));
   EXPECT_THAT(TrainMessage({{"network", {{"crop_context", 0.5}}}}),
               HasSubstr("crop_context (0.5)"));
+  EXPECT_THAT(TrainMessage({{"network", {{"rotation_crop_context", 0.25}}}}),
+              HasSubstr("rotation_crop_context (0.25)"));
+  EXPECT_THAT(TrainMessage({{"network", {{"rotation_crop", "disc"}}}}), HasSubstr("\"disc\""));
   EXPECT_THAT(TrainMessage({{"network", {{"heatmap_sigma", 0.0}}}}),
               HasSubstr("heatmap_sigma (0)"));
   EXPECT_THAT(TrainMessage({{"loss", {{"beta", -1.0}}}}),

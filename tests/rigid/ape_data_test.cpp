@@ -365,6 +365,43 @@ std::vector<Eigen::Vector2d> ImagePixels() {
           {161.5, 118.25}, {200.0, 40.0}, {12.3, 150.7}};
 }
 
+TEST(CropAtDepth, SpansContextDiametersAtTheDepthAndItsNormalisedDepthIsTheContext) {
+  const camera::Intrinsics K = TestIntrinsics();
+  const double f = std::sqrt(K.fx * K.fy);
+  const Eigen::Vector2d centre(101.25, 77.5);
+  const CropWindow window = CropAtDepth(centre, 0.8, K, 0.2, 1.25);
+  EXPECT_EQ(window.centre_px, centre);
+  EXPECT_NEAR(window.side_px, 1.25 * 0.2 * f / 0.8, 1e-9);
+  EXPECT_NEAR(NormalisedDepth(0.8, window, K, 0.2), 1.25, 1e-12);
+  // Twice as far: half the side.
+  EXPECT_NEAR(CropAtDepth(centre, 1.6, K, 0.2, 1.25).side_px, 0.5 * window.side_px, 1e-9);
+  // A depth read far too small or large cannot ask for an enormous or empty crop.
+  EXPECT_EQ(CropAtDepth(centre, 1e-6, K, 0.2, 1.0).side_px,
+            4.0 * std::max(K.width_px, K.height_px));
+  EXPECT_EQ(CropAtDepth(centre, 1e6, K, 0.2, 1.0).side_px, 4.0);
+  EXPECT_THAT(MessageOf<std::invalid_argument>([&] { CropAtDepth(centre, 0.0, K, 0.2, 1.0); }),
+              HasSubstr("depth (0 m)"));
+  EXPECT_THAT(MessageOf<std::invalid_argument>([&] { CropAtDepth(centre, 0.5, K, -1.0, 1.0); }),
+              HasSubstr("diameter_m (-1)"));
+}
+
+TEST(MaskOutsideDisc, ZeroesThePixelsWhoseCentresLieOutsideTheCentredDisc) {
+  const cv::Mat crop(16, 16, CV_8UC3, cv::Scalar(10, 20, 30));
+  const cv::Mat masked = MaskOutsideDisc(crop, 6.0);
+  int kept = 0;
+  for (int y = 0; y < 16; ++y) {
+    for (int x = 0; x < 16; ++x) {
+      const double d = std::hypot(x - 7.5, y - 7.5);
+      const cv::Vec3b pixel = masked.at<cv::Vec3b>(y, x);
+      EXPECT_EQ(pixel, d <= 6.0 ? cv::Vec3b(10, 20, 30) : cv::Vec3b(0, 0, 0))
+          << "row " << y << " column " << x;
+      kept += d <= 6.0;
+    }
+  }
+  EXPECT_GT(kept, 100);  // About pi 6^2 = 113 pixels.
+  EXPECT_LT(kept, 256);
+}
+
 TEST(ViewingRayRotation, MapsZOntoTheRayThroughThePixel) {
   camera::Intrinsics distorted = TestIntrinsics();
   distorted.distortion.k1 = -0.2;
@@ -850,6 +887,70 @@ TEST(ApeSampler, RotationCropIsBlackOutsideTheBox) {
   core::Rng rng2(3);
   const ApeSample plain = unmasked.Make(0, rng2);
   EXPECT_EQ(cv::norm(plain.rotation_crop, plain.crop, cv::NORM_INF), 0.0);
+}
+
+// RotationCrop::kDepth: the rotation crop is centred on the box and spans
+// rotation_crop_context object diameters at the object's depth, black outside its inscribed
+// disc; the position and depth networks keep the box's crop.
+TEST(ApeSampler, DepthRotationCropSpansTheDiameterAtTheDepthAndIsBlackOutsideItsDisc) {
+  const SamplerFixture fixture(
+      ObjectPose(Eigen::Vector3d(0.3, -0.6, 0.9), Eigen::Vector3d(-0.04, 0.02, 0.5)));
+  ApeNetworkConfig network = SamplerNetwork();
+  network.rotation_crop = RotationCrop::kDepth;
+  network.rotation_crop_context = 1.5;
+  const ApeImageRecord& record = fixture.record;
+  const double tz = record.X_CO.translation().z();
+  const CropWindow expected = RoundToPixels(
+      CropAtDepth(record.box.Centre(), tz, record.intrinsics, fixture.diameter_m, 1.5));
+  const ApeSampler validation({record}, network, ApeDataConfig{}, BackgroundSource::Procedural(),
+                              fixture.diameter_m, false);
+  core::Rng rng(3);
+  const ApeSample sample = validation.Make(0, rng);
+  ExpectConsistentTargets(sample, record, network, fixture.diameter_m);
+  EXPECT_TRUE(SameWindow(sample.rotation_window, expected));
+  EXPECT_TRUE(
+      SameWindow(sample.window, RoundToPixels(CropAroundBox(record.box, network.crop_context))));
+  const int size = network.crop_size_px;
+  const double radius = 0.5 * size;
+  int outside = 0, inside_lit = 0;
+  for (int r = 0; r < size; ++r) {
+    for (int c = 0; c < size; ++c) {
+      const double d = std::hypot(c - 0.5 * (size - 1), r - 0.5 * (size - 1));
+      const cv::Vec3b pixel = sample.rotation_crop.at<cv::Vec3b>(r, c);
+      if (d > radius) {
+        ++outside;
+        EXPECT_EQ(pixel, cv::Vec3b(0, 0, 0)) << "row " << r << " column " << c;
+      } else if (pixel != cv::Vec3b(0, 0, 0)) {
+        ++inside_lit;
+      }
+    }
+  }
+  EXPECT_GT(outside, size * size / 6);  // 1 - pi / 4 of the crop.
+  EXPECT_GT(inside_lit, size * size / 3);
+
+  // Training jitters the rotation crop within rotation_crop_shift and rotation_crop_scale of
+  // that window, independently of the box crop.
+  ApeDataConfig data;
+  data.crop_rotation_deg = 0.0;
+  const ApeSampler training({record}, network, data, BackgroundSource::Procedural(),
+                            fixture.diameter_m, true);
+  const CropWindow unjittered =
+      CropAtDepth(record.box.Centre(), tz, record.intrinsics, fixture.diameter_m, 1.5);
+  int moved = 0;
+  for (uint64_t seed = 0; seed < 8; ++seed) {
+    core::Rng draw(seed);
+    const ApeSample jittered = training.Make(0, draw);
+    SCOPED_TRACE(::testing::Message() << "seed " << seed);
+    ExpectConsistentTargets(jittered, record, network, fixture.diameter_m);
+    const CropWindow& window = jittered.rotation_window;
+    const double max_shift = data.rotation_crop_shift * unjittered.side_px + 0.5 + 1e-9;
+    EXPECT_LE(std::abs(window.centre_px.x() - unjittered.centre_px.x()), max_shift);
+    EXPECT_LE(std::abs(window.centre_px.y() - unjittered.centre_px.y()), max_shift);
+    EXPECT_LE(window.side_px, unjittered.side_px * std::exp(data.rotation_crop_scale) + 0.5);
+    EXPECT_GE(window.side_px, unjittered.side_px * std::exp(-data.rotation_crop_scale) - 0.5);
+    if (!SameWindow(window, expected)) ++moved;
+  }
+  EXPECT_GE(moved, 6);
 }
 
 TEST(ApeSampler, TrainingJittersWithinTheConfiguredRanges) {

@@ -294,6 +294,61 @@ TEST_F(ApeTrainTest, TheDepthNetworksBoxRecutsTheCropAndIsReported) {
   EXPECT_NEAR(exact.tz_m, DepthFromNormalised(normalised, first, K, D), 1e-6);
 }
 
+// RotationCrop::kDepth: the rotation network sees the crop around the box's centre spanning
+// rotation_crop_context diameters at the estimated depth, black outside its disc, and its
+// output is decoded in the viewing-ray frame of that crop's centre. Model folders from before
+// the field load with the box crop.
+TEST_F(ApeTrainTest, ADepthRotationCropIsCutAtTheEstimatedDepth) {
+  TempDir out;
+  ApeTrainConfig config = TinyApeTrainConfig(2);
+  config.network.rotation_crop = RotationCrop::kDepth;
+  config.network.rotation_crop_context = 1.4;
+  TrainApe({Split()}, SyntheticApeObject(), config, out / "m", Quiet());
+  const float normalised = 1.1f;
+  WriteConstantDepthModel(out / "m" / kApeModelDir, out / "constant",
+                          {normalised, 0.0f, 0.0f, 0.6f, 0.6f});
+  ApeEstimator estimator(out / "constant", "cpu");
+  ASSERT_EQ(estimator.network_config().rotation_crop, RotationCrop::kDepth);
+  const io::BopScene scene = io::ReadBopScene(Split() / "000000");
+  const cv::Mat image = io::ReadColorImage(*scene.FindColorImage(3));
+  const camera::Intrinsics K = SyntheticApeCamera();
+  const camera::PinholeCamera camera(K);
+  const geometry::Box2 detected{40.0, 30.0, 90.0, 70.0};
+  const ApeEstimate estimate = estimator.EstimateFromBox(image, camera, {detected, 0.8}, false);
+
+  // The same steps by hand.
+  const int size = config.network.crop_size_px;
+  const double D = SyntheticApeObject().BoxDiameter();
+  const CropWindow window = RoundToPixels(CropAroundBox(detected, config.network.crop_context));
+  const double tz = DepthFromNormalised(normalised, window, K, D);
+  EXPECT_NEAR(estimate.tz_m, tz, 1e-9);
+  const CropWindow rotation_window = RoundToPixels(CropAtDepth(detected.Centre(), tz, K, D, 1.4));
+  EXPECT_NE(rotation_window.side_px, window.side_px);
+  const cv::Mat crop = MaskOutsideDisc(CropImage(image, rotation_window, size), 0.5 * size);
+  ApeNetwork network(estimator.network_config());
+  learn::LoadCheckpoint(out / "constant", *network, nullptr);
+  network->eval();
+  torch::NoGradGuard no_grad;
+  const torch::Tensor R =
+      network->ForwardRotation(ImagesToTensor({crop}, torch::Device(torch::kCPU)))
+          .to(torch::kFloat64);
+  Eigen::Matrix3d target;
+  for (int row = 0; row < 3; ++row) {
+    for (int col = 0; col < 3; ++col) target(row, col) = R[0][row][col].item<double>();
+  }
+  const Eigen::Matrix3d expected =
+      RotationFromTarget(config.network.rotation_frame, target, camera, rotation_window.centre_px);
+  EXPECT_LT(geometry::GeodesicAngle(estimate.pose.X_CO.rotation(), expected), 1e-5);
+
+  // The manifest of a model from before rotation_crop existed.
+  nlohmann::json manifest = io::ReadJsonFile(out / "constant" / "manifest.json");
+  ASSERT_TRUE(manifest["config"]["network"].contains("rotation_crop"));
+  manifest["config"]["network"].erase("rotation_crop");
+  io::WriteJsonFile(out / "constant" / "manifest.json", manifest);
+  EXPECT_EQ(ApeEstimator(out / "constant", "cpu").network_config().rotation_crop,
+            RotationCrop::kBox);
+}
+
 TEST_F(ApeTrainTest, PosesDoNotDependOnTheCameraMatrix) {
   TempDir out;
   TrainApe({Split()}, SyntheticApeObject(), TinyApeTrainConfig(20), out / "m", Quiet());

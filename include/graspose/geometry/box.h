@@ -70,6 +70,8 @@ struct Box2 {
   double Height() const { return IsEmpty() ? 0.0 : y_max - y_min; }
   /// Width() * Height() (px^2).
   double Area() const { return Width() * Height(); }
+  /// The centre ((x_min + x_max) / 2, (y_min + y_max) / 2) (px).
+  Eigen::Vector2d Centre() const { return {0.5 * (x_min + x_max), 0.5 * (y_min + y_max)}; }
   /// The overlap of this box and `other` (empty if they do not overlap).
   Box2 Intersection(const Box2& other) const;
   /// Intersection over union in [0, 1]; 0 when the union has no area.

@@ -50,6 +50,24 @@ const char* RotationFrameName(RotationFrame frame);
 /// Parses a RotationFrameName(). Throws std::invalid_argument naming the text and the words.
 RotationFrame ParseRotationFrame(const std::string& text);
 
+/// How the rotation network's crop is cut from the image.
+enum class RotationCrop {
+  /// The pose networks' crop: crop_context x the box's longer side around the box, masked
+  /// outside the box (mask_outside_box). The box's shape and place in the crop depend on the
+  /// view, and the detector's errors in them change what the network sees.
+  kBox,
+  /// Around the box's centre with side rotation_crop_context x D f / Tz: the object's
+  /// diameter D as seen at the estimated depth Tz (f = sqrt(fx fy)), masked outside the
+  /// crop's inscribed disc (mask_outside_box). The object keeps its scale whatever the view,
+  /// the box's size errors do not reach the crop, and the mask does not trace the view.
+  kDepth,
+};
+
+/// "box" or "depth".
+const char* RotationCropName(RotationCrop crop);
+/// Parses a RotationCropName(). Throws std::invalid_argument naming the text and the words.
+RotationCrop ParseRotationCrop(const std::string& text);
+
 /// The four sub-networks and the crop geometry. The preset names the sizes it started from.
 struct ApeNetworkConfig {
   /// Detector input size (px): the image is resized to it (aspect ratio not kept), each in
@@ -76,6 +94,10 @@ struct ApeNetworkConfig {
   int box_refinements = 1;
   /// The rotation network: input_channels 3, num_outputs 9.
   learn::ResNetConfig rotation;
+  /// How the rotation network's crop is cut (model folders without the field: kBox).
+  RotationCrop rotation_crop = RotationCrop::kBox;
+  /// Side of a kDepth rotation crop in object diameters at the object's depth, in [0.5, 4].
+  double rotation_crop_context = 1.0;
   /// Frame of the rotation target.
   RotationFrame rotation_frame = RotationFrame::kViewingRay;
   /// Standard deviation of the Gaussian heatmap targets, in heatmap pixels (1/4 of the input

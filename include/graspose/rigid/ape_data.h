@@ -79,6 +79,17 @@ double NormalisedDepth(double tz_m, const CropWindow& window, const camera::Intr
 double DepthFromNormalised(double normalised, const CropWindow& window, const camera::Intrinsics& K,
                            double diameter_m);
 
+/// The rotation network's window for RotationCrop::kDepth: centred on `centre_px`, with side
+/// context x D f / Tz (the object's diameter D as seen at depth tz_m, f = sqrt(fx fy)),
+/// clamped to [4, 4 x the image's longer side]. Its NormalisedDepth() is `context`. Throws
+/// std::invalid_argument for a depth, diameter or context that is not positive.
+CropWindow CropAtDepth(const Eigen::Vector2d& centre_px, double tz_m, const camera::Intrinsics& K,
+                       double diameter_m, double context);
+
+/// `crop` with every pixel whose centre lies farther than `radius_px` from the crop's centre
+/// set to zero: the mask of a RotationCrop::kDepth crop (radius: half the crop's side).
+cv::Mat MaskOutsideDisc(const cv::Mat& crop, double radius_px);
+
 /// R_CV: the smallest rotation taking the camera's z axis onto the viewing ray through
 /// `pixel` (distortion removed), the frame of RotationFrame::kViewingRay.
 Eigen::Matrix3d ViewingRayRotation(const camera::PinholeCamera& camera,
