@@ -37,6 +37,7 @@ struct DemoOptions {
   std::string out = "out/demo";
   std::vector<std::string> objects = {"drill", "pliers", "tool"};
   int frames = 600;
+  int sessions = 6;
   int test_frames = 120;
   int64_t steps = 800;
   int64_t seed = 1;
@@ -48,7 +49,7 @@ double Seconds(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
-// The training session (hand-held, the default path) or the held-out one: another seed (table,
+// A training session (hand-held, the default path) or the held-out one: another seed (table,
 // lights, hand shake) and another path through the same range of views.
 rigid::SimCaptureConfig SessionConfig(int frames, int64_t seed, bool held_out) {
   rigid::SimCaptureConfig config;
@@ -124,16 +125,25 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
       "Example:\n"
       "  graspose demo --out out/demo\n"
       "  graspose demo --out out/quick --objects drill --frames 120 --test-frames 40 --steps 200\n"
-      "Per object, <out>/<object>/ holds session/ (training session), labels/ (capture), model/\n"
-      "(graspose train), test_session/ (held-out session with exact ground truth) and eval/\n"
-      "(eval.md, overlays). <out>/demo_report.md holds the tables. Rerun to resume.");
+      "Per object, <out>/<object>/ holds session/, session_2/, ... (training sessions, each with\n"
+      "its own table and lights), labels/, labels_2/, ... (capture), model/ (graspose train),\n"
+      "test_session/ (held-out session with exact ground truth) and eval/ (eval.md, overlays).\n"
+      "<out>/demo_report.md holds the tables. Rerun to resume.");
   command.app->add_option("--out", settings->out, "Output folder")->capture_default_str();
   command.app->add_option("--objects", settings->objects, "Built-in objects")
       ->delimiter(',')
       ->capture_default_str();
-  command.app->add_option("--frames", settings->frames, "Frames of each training session")
+  command.app
+      ->add_option("--frames", settings->frames,
+                   "Training frames of each object, shared among its training sessions")
       ->capture_default_str()
       ->check(CLI::Range(2, 100000));
+  command.app
+      ->add_option("--sessions", settings->sessions,
+                   "Training sessions of each object (each with another table, lights and hand "
+                   "shake): new lighting generalises better than more frames of one")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 9));
   command.app->add_option("--test-frames", settings->test_frames, "Frames of each held-out session")
       ->capture_default_str()
       ->check(CLI::Range(1, 100000));
@@ -151,6 +161,11 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
     for (const std::string& name : settings->objects) {
       rigid::BuiltinObject(name);  // Throws naming the built-in objects for a typo.
     }
+    const int session_frames = settings->frames / settings->sessions;
+    GRASPOSE_CHECK_ARG(session_frames >= 2, "--frames " << settings->frames << " gives "
+                                                        << session_frames << " frames to each of "
+                                                        << settings->sessions
+                                                        << " sessions; each needs at least 2");
     json document = json::object();
     if (!settings->config.empty()) document = io::ReadJsonFile(settings->config);
     if (settings->steps > 0) document["steps"] = settings->steps;
@@ -170,15 +185,24 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
     for (size_t k = 0; k < settings->objects.size(); ++k) {
       const std::string& name = settings->objects[k];
       const fs::path dir = out / name;
+      // Sessions of one object take seeds seed .. seed + 8 (--sessions <= 9).
       const int64_t seed = settings->seed + 10 * static_cast<int64_t>(k);
-      GRASPOSE_LOG(kInfo) << "demo: " << name << ": simulated capture session";
+      std::vector<fs::path> splits;
       auto t = std::chrono::steady_clock::now();
-      RunSession(SessionConfig(settings->frames, seed, false), name, dir / "session", progress);
-      stage_s["sessions"] += Seconds(t);
-      GRASPOSE_LOG(kInfo) << "demo: " << name << ": labelling the frames from the marker board";
-      t = std::chrono::steady_clock::now();
-      RunLabels(dir / "session", dir / "labels", progress);
-      stage_s["labels"] += Seconds(t);
+      for (int session = 0; session < settings->sessions; ++session) {
+        const std::string suffix = session == 0 ? "" : "_" + std::to_string(session + 1);
+        GRASPOSE_LOG(kInfo) << "demo: " << name << ": simulated capture session " << session + 1
+                            << " of " << settings->sessions;
+        t = std::chrono::steady_clock::now();
+        RunSession(SessionConfig(session_frames, seed + session, false), name,
+                   dir / ("session" + suffix), progress);
+        stage_s["sessions"] += Seconds(t);
+        GRASPOSE_LOG(kInfo) << "demo: " << name << ": labelling the frames from the marker board";
+        t = std::chrono::steady_clock::now();
+        RunLabels(dir / ("session" + suffix), dir / ("labels" + suffix), progress);
+        stage_s["labels"] += Seconds(t);
+        splits.push_back(dir / ("labels" + suffix) / "train");
+      }
 
       GRASPOSE_LOG(kInfo) << "demo: " << name << ": training the pose network";
       t = std::chrono::steady_clock::now();
@@ -192,7 +216,7 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
       }
       if (!trained) {
         const rigid::ApeTrainSummary summary =
-            rigid::TrainApe({dir / "labels" / "train"}, object, train_config, model, progress);
+            rigid::TrainApe(splits, object, train_config, model, progress);
         GRASPOSE_CHECK_RUNTIME(summary.stop_reason != "interrupted",
                                "interrupted while training " << name << "; rerun to continue");
       }
@@ -234,9 +258,10 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
     // Thesis Tables 4.1 and 4.2 for the built-in objects.
     std::ostringstream md;
     md << "# graspose demo: APE pose network on held-out simulated sessions\n\n"
-       << "Each object: " << settings->frames << " training frames labelled by `capture`, "
-       << train_config.steps << " training steps (preset " << train_config.preset << "), "
-       << settings->test_frames << " held-out frames (other table, lights and camera path).\n\n"
+       << "Each object: " << settings->frames << " training frames in " << settings->sessions
+       << " sessions labelled by `capture`, " << train_config.steps << " training steps (preset "
+       << train_config.preset << "), " << settings->test_frames
+       << " held-out frames (other table, lights and camera path).\n\n"
        << "| Object | Instances | 5cm/5deg (%) | ADD(-S) 10% (%) | 2D 5 px (%) |\n"
        << "|---|---|---|---|---|\n";
     double sum_rate = 0.0;

@@ -172,14 +172,16 @@ TEST_F(CliApeTest, BadInputsAreOneLineUserErrors) {
 TEST(CliDemo, RunsEveryStageAndResumes) {
   testing::TempDir dir;
   const std::string args = "demo --out " + (dir / "demo").string() +
-                           " --objects drill --frames 24 --test-frames 6 --steps 4 --quiet";
+                           " --objects drill --frames 24 --sessions 2 --test-frames 6 --steps 4 "
+                           "--quiet";
   const RunResult run = RunCli(args);
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_THAT(run.out, HasSubstr("| drill | 6 |"));
   EXPECT_THAT(run.out, HasSubstr("Orientation error (deg)"));
   for (const char* file :
        {"demo_report.md", "demo_report.json", "drill/model/model/manifest.json",
-        "drill/labels/capture_summary.json", "drill/eval/eval.md", "drill/eval/results_ape.csv",
+        "drill/labels/capture_summary.json", "drill/labels_2/capture_summary.json",
+        "drill/session_2/session.json", "drill/eval/eval.md", "drill/eval/results_ape.csv",
         "drill/test_session/ground_truth/000000/scene_gt.json"}) {
     EXPECT_TRUE(std::filesystem::exists(dir / "demo" / file)) << file;
   }
@@ -195,6 +197,11 @@ TEST(CliDemo, RunsEveryStageAndResumes) {
   const RunResult typo = RunCli("demo --out " + (dir / "typo").string() + " --objects dril");
   EXPECT_EQ(typo.exit_code, 1);
   EXPECT_THAT(typo.err, HasSubstr("dril"));
+  // Too few frames for the sessions.
+  const RunResult few =
+      RunCli("demo --out " + (dir / "few").string() + " --frames 5 --sessions 3 --quiet");
+  EXPECT_EQ(few.exit_code, 1);
+  EXPECT_THAT(few.err, HasSubstr("--frames 5 gives 1 frames to each of 3 sessions"));
 }
 
 }  // namespace
