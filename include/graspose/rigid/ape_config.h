@@ -16,7 +16,8 @@
 //     the intrinsics at hand, as eq. 4.1 does for Tx, Ty, so a model trained with one camera
 //     works with another (the thesis regresses Tz from the whole image, which ties it to the
 //     training camera's focal length);
-//  5. rotation: the crop, masked outside the box, through a ResNet to 9 numbers, the SVD
+//  5. rotation: the crop masked outside the box, or a crop of its own at the object's scale
+//     from the estimated depth (RotationCrop), through a ResNet to 9 numbers, the SVD
 //     orthogonalisation layer and the geodesic loss; in the camera frame or relative to the
 //     viewing ray through the crop centre (RotationFrame).
 #pragma once
