@@ -629,10 +629,10 @@ ApeSample ApeSampler::Make(int64_t index, core::Rng& rng) const {
   // is the same crop unless it is cut at the object's depth or its jitter differs. Validation
   // cuts its crops around the true box.
   const CutSettings settings{net, data, s.backgrounds, s.training};
-  const CutCrop pose =
-      Cut(settings, record, camera, image, mask, blend_region,
-          CropAroundBox(record.box, net.crop_context), data.crop_shift, data.crop_scale, rng);
-  // A crop of its own needs a second blend, which costs ~40% of a training step on 2 cores.
+  const CropWindow box_window = CropAroundBox(record.box, net.crop_context);
+  const CutCrop pose = Cut(settings, record, camera, image, mask, blend_region, box_window,
+                           data.crop_shift, data.crop_scale, rng);
+  // A crop of its own needs a second blend: 23-40% more time per training step on 2 cores.
   const bool depth_crop = net.rotation_crop == RotationCrop::kDepth;
   const bool own_rotation_crop =
       depth_crop || (s.training && (data.rotation_crop_shift != data.crop_shift ||
@@ -640,7 +640,7 @@ ApeSample ApeSampler::Make(int64_t index, core::Rng& rng) const {
   const CropWindow rotation_base =
       depth_crop ? CropAtDepth(record.box.Centre(), record.X_CO.translation().z(),
                                record.intrinsics, s.diameter_m, net.rotation_crop_context)
-                 : CropAroundBox(record.box, net.crop_context);
+                 : box_window;
   const CutCrop rotation =
       own_rotation_crop ? Cut(settings, record, camera, image, mask, blend_region, rotation_base,
                               data.rotation_crop_shift, data.rotation_crop_scale, rng)
@@ -652,8 +652,8 @@ ApeSample ApeSampler::Make(int64_t index, core::Rng& rng) const {
   sample.normalised_depth =
       NormalisedDepth(record.X_CO.translation().z(), pose.window, record.intrinsics, s.diameter_m);
   sample.rotation_window = rotation.window;
-  // Masked as the estimator masks it: outside the disc of the object's diameter, or outside
-  // the box the crop was cut around.
+  // Masked as the estimator masks it: outside the crop's inscribed disc, or outside the box
+  // the crop was cut around.
   if (!net.mask_outside_box) {
     sample.rotation_crop = rotation.crop;
   } else if (depth_crop) {
