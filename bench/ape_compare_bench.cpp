@@ -34,6 +34,7 @@
 #include "graspose/learn/network_config.h"
 #include "graspose/learn/resnet.h"
 #include "graspose/learn/torch_setup.h"
+#include "graspose/rigid/ape_config.h"
 
 namespace {
 
@@ -82,35 +83,17 @@ std::vector<NetworkCase> MakeCases() {
            return std::vector<torch::Tensor>{network(x)};
          }});
   };
-  // The cpu preset sizes of the APE pose network's four parts.
-  learn::HourglassConfig detector;
-  detector.input_channels = 3;
-  detector.stacks = 1;
-  detector.depth = 2;
-  detector.channels = 16;
-  detector.residuals_per_level = 1;
-  detector.num_heatmaps = 3;
-  add_hourglass("detector", detector, {3, 96, 128});
-  learn::HourglassConfig position;
-  position.input_channels = 3;
-  position.stacks = 2;
-  position.depth = 3;
-  position.channels = 32;
-  position.residuals_per_level = 1;
-  position.num_heatmaps = 1;
-  add_hourglass("position", position, {3, 64, 64});
-  learn::ResNetConfig depth;
-  depth.depth = 18;
-  depth.input_channels = 4;
-  depth.base_width = 16;
-  depth.num_outputs = 5;
-  add_resnet("depth", depth, {4, 64, 64});
-  learn::ResNetConfig rotation;
-  rotation.depth = 18;
-  rotation.input_channels = 3;
-  rotation.base_width = 16;
-  rotation.num_outputs = 9;
-  add_resnet("rotation", rotation, {3, 64, 64});
+  // The APE pose network's four parts at the cpu preset's sizes (taken from the preset, so
+  // that the benchmark follows it; ape_torch_compare.py writes them out and ape_compare.sh
+  // checks that both sides build the same parameters).
+  const rigid::ApeNetworkConfig preset = rigid::ApeNetworkPreset("cpu");
+  const int64_t crop = preset.crop_size_px;
+  add_hourglass(
+      "detector", preset.detector,
+      {preset.detector.input_channels, preset.detector_height_px, preset.detector_width_px});
+  add_hourglass("position", preset.position, {preset.position.input_channels, crop, crop});
+  add_resnet("depth", preset.depth, {preset.depth.input_channels, crop, crop});
+  add_resnet("rotation", preset.rotation, {preset.rotation.input_channels, crop, crop});
   return cases;
 }
 

@@ -194,8 +194,11 @@ class StackedHourglass(nn.Module):
 
 
 def make_cases():
-    """(name, module, per-sample input shape, forward returning the list of outputs)."""
-    detector = StackedHourglass(input_channels=3, stacks=1, depth=2, channels=16, residuals=1,
+    """(name, module, per-sample input shape, forward returning the list of outputs).
+
+    The sizes are rigid::ApeNetworkPreset("cpu")'s (src/rigid/ape_config.cpp).
+    """
+    detector = StackedHourglass(input_channels=3, stacks=1, depth=3, channels=16, residuals=1,
                                 num_heatmaps=3)
     position = StackedHourglass(input_channels=3, stacks=2, depth=3, channels=32, residuals=1,
                                 num_heatmaps=1)

@@ -5,6 +5,7 @@
 #include <torch/types.h>
 #include <torch/utils.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -42,6 +43,10 @@ std::string Fixed(double value, int digits) {
   char text[64];
   std::snprintf(text, sizeof(text), "%.*f", digits, value);
   return text;
+}
+
+double Seconds(std::chrono::steady_clock::duration duration) {
+  return std::chrono::duration<double>(duration).count();
 }
 
 // The fields that may change between a run and its resumption.
@@ -263,6 +268,13 @@ json ToJson(const ApeTrainSummary& summary) {
           {"steps_per_s", summary.steps_per_s}};
 }
 
+int DefaultTrainingThreads(int hardware_threads, int loader_workers) {
+  // On 2 cores two OpenMP threads and the loader's workers take turns on the cores, and an
+  // OpenMP thread spins while its partner waits (41% of the CPU samples in a profile); one
+  // thread runs the networks without waiting, while the workers prepare the next batches.
+  return std::max(1, hardware_threads - std::max(0, loader_workers));
+}
+
 ApeTrainSummary TrainApe(const std::vector<fs::path>& train_splits, const ObjectConfig& object,
                          const ApeTrainConfig& config, const fs::path& out_dir,
                          const core::ProgressOptions& progress) {
@@ -300,7 +312,9 @@ ApeTrainSummary TrainApe(const std::vector<fs::path>& train_splits, const Object
   learn::TorchConfig torch_config;
   torch_config.device = config.device;
   torch_config.seed = static_cast<uint64_t>(config.seed);
-  torch_config.threads = config.threads;
+  torch_config.threads =
+      config.threads > 0 ? config.threads
+                         : DefaultTrainingThreads(core::HardwareThreads(), config.loader_workers);
   const learn::TorchRuntime runtime = learn::SetUpTorch(torch_config);
   ApeNetwork network(config.network);
   network->to(runtime.device);
@@ -403,7 +417,9 @@ ApeTrainSummary TrainApe(const std::vector<fs::path>& train_splits, const Object
       loader.StartEpoch(epoch, step % batches_per_epoch);
       loader_epoch = epoch;
     }
+    const auto wait_start = std::chrono::steady_clock::now();
     std::optional<ApeBatch> batch = loader.Next();
+    const auto forward_start = std::chrono::steady_clock::now();
     GRASPOSE_CHECK_INTERNAL(batch.has_value(), "the data loader ended epoch " << epoch << " early");
     const double learning_rate = schedule.At(step);
     learn::SetLearningRate(optimizer, learning_rate);
@@ -426,11 +442,17 @@ ApeTrainSummary TrainApe(const std::vector<fs::path>& train_splits, const Object
         {"loss_box", losses.box.item<double>()},
         {"loss_rotation", losses.rotation.item<double>()}};
     learn::CheckLossesFinite(values, step, last_good);
+    const auto backward_start = std::chrono::steady_clock::now();
     optimizer.zero_grad();
     losses.total.backward();
     optimizer.step();
     ++step;
     for (const auto& [name, value] : values) running[name] += value;
+    // Where a step's time goes: waiting for the loader's batch, forward and losses, backward
+    // and the optimizer (seconds per step, averaged like the losses).
+    running["time_data_s"] += Seconds(forward_start - wait_start);
+    running["time_forward_s"] += Seconds(backward_start - forward_start);
+    running["time_backward_s"] += Seconds(std::chrono::steady_clock::now() - backward_start);
     ++running_count;
     bar.Set(step);
     bar.SetStatus("loss " + Fixed(values.at("loss"), 3) + ", rot " +

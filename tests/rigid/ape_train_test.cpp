@@ -66,6 +66,14 @@ class ApeTrainTest : public ::testing::Test {
 };
 TempDir* ApeTrainTest::data_ = nullptr;
 
+TEST(ApeTrainThreadsTest, TorchGetsTheCoresTheLoaderLeavesAndAtLeastOne) {
+  EXPECT_EQ(DefaultTrainingThreads(2, 2), 1);
+  EXPECT_EQ(DefaultTrainingThreads(2, 1), 1);
+  EXPECT_EQ(DefaultTrainingThreads(16, 2), 14);
+  EXPECT_EQ(DefaultTrainingThreads(4, 0), 4);
+  EXPECT_EQ(DefaultTrainingThreads(1, 2), 1);
+}
+
 TEST_F(ApeTrainTest, WritesTheModelFolderAndTheModelEstimatesPoses) {
   TempDir out;
   const ApeTrainConfig config = TinyApeTrainConfig(6);
@@ -84,9 +92,20 @@ TEST_F(ApeTrainTest, WritesTheModelFolderAndTheModelEstimatesPoses) {
   const std::vector<learn::MetricsEntry> log = learn::ReadMetricsLog(out / "m" / kApeMetricsFile);
   ASSERT_FALSE(log.empty());
   EXPECT_EQ(log.back().step, 6);
-  bool has_val = false;
-  for (const learn::MetricsEntry& entry : log) has_val |= entry.values.count("val_loss") > 0;
+  bool has_val = false, has_times = false;
+  for (const learn::MetricsEntry& entry : log) {
+    has_val |= entry.values.count("val_loss") > 0;
+    if (entry.values.count("loss") == 0) continue;
+    // A training entry says where a step's time went; the parts are seconds per step.
+    for (const char* part : {"time_data_s", "time_forward_s", "time_backward_s"}) {
+      ASSERT_EQ(entry.values.count(part), 1u) << part;
+      EXPECT_GE(entry.values.at(part), 0.0) << part;
+    }
+    EXPECT_GT(entry.values.at("time_forward_s") + entry.values.at("time_backward_s"), 0.0);
+    has_times = true;
+  }
   EXPECT_TRUE(has_val);
+  EXPECT_TRUE(has_times);
 
   ApeEstimator estimator(out / "m", "cpu");
   EXPECT_EQ(estimator.object().name, "block");

@@ -73,6 +73,11 @@ ApeTrainSummary TrainApe(const std::vector<std::filesystem::path>& train_splits,
                          const std::filesystem::path& out_dir,
                          const core::ProgressOptions& progress = {});
 
+/// The libtorch threads training uses when ApeTrainConfig::threads is 0: the cores the loader's
+/// workers leave, at least one. On 2 cores one torch thread next to the loader trains ~28%
+/// faster than two that share the cores with it (docs/BENCHMARKS.md, "Rigid objects VI").
+int DefaultTrainingThreads(int hardware_threads, int loader_workers);
+
 /// File names inside a training output folder.
 inline constexpr const char* kApeModelDir = "model";
 inline constexpr const char* kApeCheckpointDir = "checkpoint";
