@@ -39,7 +39,7 @@ struct DemoOptions {
   int frames = 600;
   int sessions = 6;
   int test_frames = 120;
-  int64_t steps = 800;
+  int64_t steps = 1600;
   int64_t seed = 1;
   std::string config;
   int overlays = 12;
