@@ -196,7 +196,9 @@ class StackedHourglass(nn.Module):
 def make_cases():
     """(name, module, per-sample input shape, forward returning the list of outputs).
 
-    The sizes are rigid::ApeNetworkPreset("cpu")'s (src/rigid/ape_config.cpp).
+    The sizes are written out here; they are rigid::ApeNetworkPreset("cpu")'s
+    (src/rigid/ape_config.cpp), which ape_compare_bench reads, and ape_compare.sh stops when the
+    two sides' parameters differ.
     """
     detector = StackedHourglass(input_channels=3, stacks=1, depth=3, channels=16, residuals=1,
                                 num_heatmaps=3)

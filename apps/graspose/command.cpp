@@ -1,6 +1,7 @@
 #include "command.h"
 
 #include "graspose/core/process.h"
+#include "graspose/learn/torch_setup.h"
 
 namespace graspose::app {
 
@@ -12,6 +13,17 @@ void AddGlobalFlags(CLI::App& command, GlobalOptions& options) {
       ->check(CLI::Range(0, 1024));
   command.add_option("--log-level", options.log_level,
                      "debug, info, warning, error or silent (default info)");
+}
+
+void DescribeThreads(CLI::App& command, const std::string& description) {
+  command.get_option("--threads")->description(description);
+}
+
+void ApplyInferenceThreads(const GlobalOptions& options) {
+  if (options.threads <= 0) return;
+  learn::TorchConfig config;
+  config.threads = options.threads;
+  learn::SetUpTorch(config);
 }
 
 Command RegisterVersionCommand(CLI::App& parent, GlobalOptions& options) {

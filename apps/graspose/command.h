@@ -19,7 +19,7 @@ struct GlobalOptions {
   bool json = false;
   /// No progress bars and only warnings and errors in the log.
   bool quiet = false;
-  /// Worker threads; 0 means one per core.
+  /// Worker threads; 0 means the command's default (its --help says which).
   int threads = 0;
   /// Log level name (debug, info, warning, error, silent); empty keeps the default.
   std::string log_level;
@@ -41,6 +41,18 @@ struct Command {
 
 /// Adds the --json/--quiet/--threads/--log-level flags to a subcommand.
 void AddGlobalFlags(CLI::App& command, GlobalOptions& options);
+
+/// Says what --threads sets for a command whose threads are not one per core.
+void DescribeThreads(CLI::App& command, const std::string& description);
+
+/// The --threads description of the commands that train the pose network (train, demo).
+inline constexpr const char* kTrainingThreadsHelp =
+    "libtorch threads for training (0: the cores the data loader's workers leave, at least 1)";
+/// The --threads description of the commands that run a trained network (predict, eval).
+inline constexpr const char* kInferenceThreadsHelp = "libtorch threads (0: libtorch's default)";
+
+/// Applies --threads to libtorch's thread pool for inference (predict, eval); 0 leaves it.
+void ApplyInferenceThreads(const GlobalOptions& options);
 
 /// Each Register* adds one subcommand to `parent` and returns it. The lambdas capture option
 /// storage owned by the command itself (heap-allocated, lives as long as the process).

@@ -156,6 +156,7 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
       ->add_option("--overlays", settings->overlays, "Overlay images written per held-out session")
       ->capture_default_str();
   AddGlobalFlags(*command.app, options);
+  DescribeThreads(*command.app, kTrainingThreadsHelp);
   command.run = [settings, &options] {
     const auto start = std::chrono::steady_clock::now();
     for (const std::string& name : settings->objects) {
@@ -255,11 +256,23 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
       report[name] = entry;
     }
 
+    // The steps the models were trained for: a folder trained by an earlier run with other
+    // settings is reused as it is.
+    int64_t min_steps = train_config.steps, max_steps = train_config.steps;
+    for (size_t k = 0; k < settings->objects.size(); ++k) {
+      const int64_t trained = report[settings->objects[k]]["model"].value("steps", int64_t{0});
+      min_steps = k == 0 ? trained : std::min(min_steps, trained);
+      max_steps = k == 0 ? trained : std::max(max_steps, trained);
+    }
+    const std::string steps_text =
+        min_steps == max_steps ? std::to_string(min_steps)
+                               : std::to_string(min_steps) + " to " + std::to_string(max_steps);
+
     // Thesis Tables 4.1 and 4.2 for the built-in objects.
     std::ostringstream md;
     md << "# graspose demo: APE pose network on held-out simulated sessions\n\n"
        << "Each object: " << settings->frames << " training frames in " << settings->sessions
-       << " sessions labelled by `capture`, " << train_config.steps << " training steps (preset "
+       << " sessions labelled by `capture`, " << steps_text << " training steps (preset "
        << train_config.preset << "), " << settings->test_frames
        << " held-out frames (other table, lights and camera path).\n\n"
        << "| Object | Instances | 5cm/5deg (%) | ADD(-S) 10% (%) | 2D 5 px (%) |\n"

@@ -76,7 +76,9 @@ Command RegisterEvalCommand(CLI::App& parent, GlobalOptions& options) {
                           "With --model: stop after N images (0: all)");
   command.app->add_option("--device", settings->device, "auto (default), cpu, cuda or cuda:N");
   AddGlobalFlags(*command.app, options);
+  DescribeThreads(*command.app, kInferenceThreadsHelp);
   command.run = [settings, &options] {
+    ApplyInferenceThreads(options);
     GRASPOSE_CHECK_ARG(settings->predictions.empty() != settings->model.empty(),
                        "give exactly one of --predictions (a BOP results CSV) and --model");
     const fs::path split = GroundTruthSplitOf(settings->ground_truth);

@@ -325,9 +325,11 @@ Command RegisterPredictCommand(CLI::App& parent, GlobalOptions& options) {
   command.app->add_option("--max-frames", settings->max_frames, "Stop after N frames (0: all)");
   command.app->add_option("--device", settings->device, "auto (default), cpu, cuda or cuda:N");
   AddGlobalFlags(*command.app, options);
+  DescribeThreads(*command.app, kInferenceThreadsHelp);
   command.run = [settings, &options] {
     GRASPOSE_CHECK_ARG(!settings->out.empty() || settings->stream,
                        "give --out (predictions.jsonl, overlays, results CSV) or --stream");
+    ApplyInferenceThreads(options);
     if (!settings->out.empty()) fs::create_directories(settings->out);
     rigid::ApeEstimator estimator(settings->model, settings->device);
     std::optional<geometry::RigidTransform> X_RC;

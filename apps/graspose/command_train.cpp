@@ -69,6 +69,7 @@ Command RegisterTrainCommand(CLI::App& parent, GlobalOptions& options) {
   command.app->add_option("--device", settings->device, "auto (default), cpu, cuda or cuda:N");
   command.app->add_option("--seed", settings->seed, "Seed of the weights and data draws");
   AddGlobalFlags(*command.app, options);
+  DescribeThreads(*command.app, kTrainingThreadsHelp);
   command.run = [settings, &options] {
     nlohmann::json document = nlohmann::json::object();
     if (!settings->config.empty()) document = io::ReadJsonFile(settings->config);

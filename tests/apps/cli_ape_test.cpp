@@ -136,6 +136,12 @@ TEST_F(CliApeTest, EvalWithTheModelWritesTheTables) {
                                  Path("data/train") + " --refine-boxes --out " + Path("eval_bad"));
   EXPECT_EQ(alone.exit_code, 1);
   EXPECT_THAT(alone.err, HasSubstr("--ground-truth-boxes"));
+  // --threads sets libtorch's threads for the evaluation.
+  const RunResult threads =
+      RunCli("eval --model " + Path("model") + " --ground-truth " + Path("data/train") + " --out " +
+             Path("eval_threads") + " --threads 3 --log-level info");
+  ASSERT_EQ(threads.exit_code, 0) << threads.err;
+  EXPECT_THAT(threads.err, HasSubstr("3 threads"));
 }
 
 TEST_F(CliApeTest, BadInputsAreOneLineUserErrors) {
@@ -193,6 +199,12 @@ TEST(CliDemo, RunsEveryStageAndResumes) {
             model_before)
       << "the finished training was run again";
   EXPECT_EQ(nlohmann::json::parse(again.out).at("drill").at("evaluated_instances"), 6);
+  // A finished model is reused when --steps changes, and the report names its own steps.
+  std::string nine_steps = args;
+  nine_steps.replace(nine_steps.find("--steps 4"), 9, "--steps 9");
+  const RunResult other_steps = RunCli(nine_steps);
+  ASSERT_EQ(other_steps.exit_code, 0) << other_steps.err;
+  EXPECT_THAT(other_steps.out, HasSubstr(", 4 training steps"));
   // A typo in an object name is a one-line user error.
   const RunResult typo = RunCli("demo --out " + (dir / "typo").string() + " --objects dril");
   EXPECT_EQ(typo.exit_code, 1);

@@ -66,7 +66,7 @@ class ApeTrainTest : public ::testing::Test {
 };
 TempDir* ApeTrainTest::data_ = nullptr;
 
-TEST(ApeTrainThreadsTest, TorchGetsTheCoresTheLoaderLeavesAndAtLeastOne) {
+TEST(DefaultTrainingThreads, TorchGetsTheCoresTheLoaderLeavesAndAtLeastOne) {
   EXPECT_EQ(DefaultTrainingThreads(2, 2), 1);
   EXPECT_EQ(DefaultTrainingThreads(2, 1), 1);
   EXPECT_EQ(DefaultTrainingThreads(16, 2), 14);

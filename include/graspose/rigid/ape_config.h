@@ -247,8 +247,8 @@ struct ApeTrainConfig {
   /// "auto", "cpu", "cuda" or "cuda:N".
   std::string device = "auto";
   /// libtorch intra-op threads, in [0, 1024]; 0: the cores the loader's workers leave, at least
-  /// one (DefaultTrainingThreads()). Like loader_workers and device, it may differ when a run
-  /// resumes.
+  /// one (DefaultTrainingThreads(), ape_train.h). Like loader_workers and device, it may differ
+  /// when a run resumes.
   int threads = 0;
 
   /// Throws std::invalid_argument naming the field if a value is out of range.
