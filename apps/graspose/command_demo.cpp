@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 
 #include "command.h"
@@ -183,13 +184,14 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
     std::map<int, std::string> names;
     std::vector<rigid::ObjectPoseEval> rows;
     std::map<std::string, double> stage_s;
+    std::set<int64_t> trained_steps;
     for (size_t k = 0; k < settings->objects.size(); ++k) {
       const std::string& name = settings->objects[k];
       const fs::path dir = out / name;
       // Sessions of one object take seeds seed .. seed + 8 (--sessions <= 9).
       const int64_t seed = settings->seed + 10 * static_cast<int64_t>(k);
       std::vector<fs::path> splits;
-      auto t = std::chrono::steady_clock::now();
+      std::chrono::steady_clock::time_point t;
       for (int session = 0; session < settings->sessions; ++session) {
         const std::string suffix = session == 0 ? "" : "_" + std::to_string(session + 1);
         GRASPOSE_LOG(kInfo) << "demo: " << name << ": simulated capture session " << session + 1
@@ -253,20 +255,17 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
       rows.back().obj_id = object.obj_id;
       json entry = rigid::ToJson(evaluation);
       entry["model"] = io::ReadJsonFile(model / rigid::kApeSummaryFile);
+      trained_steps.insert(entry["model"].value("steps", int64_t{0}));
       report[name] = entry;
     }
 
     // The steps the models were trained for: a folder trained by an earlier run with other
     // settings is reused as it is.
-    int64_t min_steps = train_config.steps, max_steps = train_config.steps;
-    for (size_t k = 0; k < settings->objects.size(); ++k) {
-      const int64_t trained = report[settings->objects[k]]["model"].value("steps", int64_t{0});
-      min_steps = k == 0 ? trained : std::min(min_steps, trained);
-      max_steps = k == 0 ? trained : std::max(max_steps, trained);
+    std::string steps_text = std::to_string(train_config.steps);
+    if (!trained_steps.empty()) {
+      steps_text = std::to_string(*trained_steps.begin());
+      if (trained_steps.size() > 1) steps_text += " to " + std::to_string(*trained_steps.rbegin());
     }
-    const std::string steps_text =
-        min_steps == max_steps ? std::to_string(min_steps)
-                               : std::to_string(min_steps) + " to " + std::to_string(max_steps);
 
     // Thesis Tables 4.1 and 4.2 for the built-in objects.
     std::ostringstream md;

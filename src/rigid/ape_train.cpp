@@ -408,8 +408,7 @@ ApeTrainSummary TrainApe(const std::vector<fs::path>& train_splits, const Object
   summary.stop_reason = "completed";
   const auto run_start = std::chrono::steady_clock::now();
   auto train_time = [&] {
-    return time_before_s +
-           std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
+    return time_before_s + Seconds(std::chrono::steady_clock::now() - run_start);
   };
   while (step < config.steps) {
     const int64_t epoch = step / batches_per_epoch;
@@ -516,10 +515,8 @@ ApeTrainSummary TrainApe(const std::vector<fs::path>& train_splits, const Object
 
   summary.steps = step;
   summary.steps_this_run = step - first_step;
-  summary.elapsed_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  const double run_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
+  summary.elapsed_s = Seconds(std::chrono::steady_clock::now() - start);
+  const double run_s = Seconds(std::chrono::steady_clock::now() - run_start);
   summary.steps_per_s = run_s > 0.0 ? summary.steps_this_run / run_s : 0.0;
   const std::vector<learn::MetricsEntry>& entries = log.entries();
   try {
