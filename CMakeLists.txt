@@ -13,10 +13,6 @@ option(GRASPOSE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(GRASPOSE_BUILD_BENCH "Build the benchmarks under bench/" OFF)
 option(GRASPOSE_WERROR "Treat compiler warnings as errors" OFF)
 
-# The data folder shared between sessions and CI (real test images); tests read it from here.
-set(GRASPOSE_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data"
-    CACHE PATH "Folder with the real test data (aruco_tutorial/ ...)")
-
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.9 REQUIRED)
 find_package(OpenCV 4.5 REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d aruco photo)

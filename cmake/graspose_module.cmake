@@ -38,7 +38,7 @@ function(graspose_test)
                                             GTest::gtest_main)
   target_compile_options(${ARG_NAME} PRIVATE ${GRASPOSE_WARNINGS})
   target_compile_definitions(${ARG_NAME} PRIVATE
-    GRASPOSE_SHARED_DATA_DIR="${GRASPOSE_SHARED_DATA_DIR}"
+    GRASPOSE_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
     GRASPOSE_BINARY_DIR="${PROJECT_BINARY_DIR}")
   gtest_discover_tests(${ARG_NAME} DISCOVERY_TIMEOUT 60 TEST_PREFIX "${ARG_NAME}."
                        PROPERTIES ENVIRONMENT "GRASPOSE_LOG_LEVEL=warning")

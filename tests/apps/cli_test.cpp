@@ -66,7 +66,7 @@ TEST(Cli, BadCameraFileIsOneLineNamingTheFile) {
 
 TEST(Cli, CameraConvertsRealTutorialCalibration) {
   testing::TempDir dir;
-  const auto yml = testing::SharedDataDir() / "aruco_tutorial/camera/tutorial_camera_charuco.yml";
+  const auto yml = testing::TestDataDir() / "aruco_tutorial/camera/tutorial_camera_charuco.yml";
   const RunResult run =
       RunCli("camera --json --camera " + yml.string() + " --write " + (dir / "c.yml").string());
   ASSERT_EQ(run.exit_code, 0) << run.err;
@@ -79,7 +79,7 @@ TEST(Cli, CameraConvertsRealTutorialCalibration) {
 
 TEST(Cli, CameraRefusesToDropDistortionIntoBopJson) {
   testing::TempDir dir;
-  const auto yml = testing::SharedDataDir() / "aruco_tutorial/camera/tutorial_camera_charuco.yml";
+  const auto yml = testing::TestDataDir() / "aruco_tutorial/camera/tutorial_camera_charuco.yml";
   const RunResult run =
       RunCli("camera --camera " + yml.string() + " --write " + (dir / "c.json").string());
   EXPECT_EQ(run.exit_code, 1);

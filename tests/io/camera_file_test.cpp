@@ -166,7 +166,7 @@ TEST(CameraFile, WriteOverwritesAtomically) {
 }
 
 TEST(CameraFile, ReadsTheRealArucoTutorialCameras) {
-  const fs::path folder = testing::SharedDataDir() / "aruco_tutorial" / "camera";
+  const fs::path folder = testing::TestDataDir() / "aruco_tutorial" / "camera";
 
   // Calibrated from the tutorial's four ChArUco images; numbers as printed in the file.
   const fs::path charuco = folder / "tutorial_camera_charuco.yml";

@@ -86,7 +86,7 @@ constexpr double kRefinedVsGoldTolerancePx = 2.0;
 constexpr double kEstimatorAgreementDeg = 2.0;
 constexpr double kEstimatorAgreementM = 0.01;
 
-std::filesystem::path TutorialDir() { return testing::SharedDataDir() / "aruco_tutorial"; }
+std::filesystem::path TutorialDir() { return testing::TestDataDir() / "aruco_tutorial"; }
 
 camera::PinholeCamera SyntheticCamera() { return camera::PinholeCamera(SyntheticIntrinsics()); }
 
@@ -359,7 +359,7 @@ TEST(DetectBoard, CornersLandOnTheirTrueProjections) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Real photos from OpenCV's aruco tutorials (see ../shared/data/README.md).
+// Real photos from OpenCV's aruco tutorials (see tests/data/README.md).
 
 camera::PinholeCamera TutorialCamera(const std::string& file) {
   return camera::PinholeCamera(io::ReadCameraFile(TutorialDir() / "camera" / file, 640, 480));

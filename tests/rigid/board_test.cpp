@@ -43,7 +43,7 @@ constexpr double kTextureCornerTolerance = 0.5;
 // Allow a few stray pixels at cell borders from OpenCV's resize rounding.
 constexpr double kMaxDifferingPixelFraction = 1e-3;
 
-std::filesystem::path TutorialDir() { return testing::SharedDataDir() / "aruco_tutorial"; }
+std::filesystem::path TutorialDir() { return testing::TestDataDir() / "aruco_tutorial"; }
 
 std::string InvalidArgumentMessage(const BoardConfig& board) {
   try {

@@ -32,15 +32,10 @@ std::vector<std::string> FileNames(const std::filesystem::path& dir) {
   return names;
 }
 
-std::filesystem::path SharedDataDir() {
-#ifdef GRASPOSE_SHARED_DATA_DIR
-  const std::filesystem::path dir = GRASPOSE_SHARED_DATA_DIR;
-#else
-  const std::filesystem::path dir = "../shared/data";
-#endif
+std::filesystem::path TestDataDir() {
+  const std::filesystem::path dir = GRASPOSE_TEST_DATA_DIR;
   if (!std::filesystem::is_directory(dir)) {
-    ADD_FAILURE() << "shared test data folder " << dir
-                  << " is missing: it must sit beside the repository as ../shared/data";
+    ADD_FAILURE() << "test data folder " << dir << " is missing: it is tests/data/ in the repository";
   }
   return dir;
 }

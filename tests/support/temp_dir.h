@@ -26,8 +26,8 @@ class TempDir {
 /// The names of the entries in `dir`, sorted (to check that a write left no temporary file).
 std::vector<std::string> FileNames(const std::filesystem::path& dir);
 
-/// The shared real-data folder (../shared/data). Fails the current test with a clear message
-/// when it is missing (never skips silently).
-std::filesystem::path SharedDataDir();
+/// The repository's real test data, `tests/data/` (see tests/data/README.md). Fails the current
+/// test with a clear message when it is missing (never skips silently).
+std::filesystem::path TestDataDir();
 
 }  // namespace graspose::testing
