@@ -10,6 +10,6 @@ function(graspose_bench)
 endfunction()
 
 graspose_bench(NAME render_bench SOURCES render_bench.cpp DEPS graspose::sim graspose::core)
-graspose_bench(NAME augment_bench SOURCES augment_bench.cpp DEPS graspose::rigid graspose::io graspose::core)
+graspose_bench(NAME augment_bench SOURCES augment_bench.cpp DEPS graspose::rigid_augment graspose::io graspose::core)
 # Plain executable (prints JSON, no google-benchmark main); run through bench/ape_compare.sh.
 graspose_bench(NAME ape_compare_bench SOURCES ape_compare_bench.cpp DEPS graspose::rigid_ape graspose::learn graspose::core)

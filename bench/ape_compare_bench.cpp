@@ -34,7 +34,7 @@
 #include "graspose/learn/network_config.h"
 #include "graspose/learn/resnet.h"
 #include "graspose/learn/torch_setup.h"
-#include "graspose/rigid/ape_config.h"
+#include "graspose/rigid/ape/ape_config.h"
 
 namespace {
 

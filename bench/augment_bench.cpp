@@ -24,8 +24,8 @@
 #include "graspose/core/random.h"
 #include "graspose/io/bop_dataset.h"
 #include "graspose/io/image_io.h"
-#include "graspose/rigid/augment.h"
-#include "graspose/rigid/backgrounds.h"
+#include "graspose/rigid/augment/augment.h"
+#include "graspose/rigid/augment/backgrounds.h"
 
 namespace {
 

@@ -1,11 +1,16 @@
-add_library(graspose_test_support STATIC support/temp_dir.cpp)
+# tests/support/common/: helpers every module's tests may use (temp folders, matchers, fixtures).
+add_library(graspose_test_support STATIC support/common/temp_dir.cpp)
 target_include_directories(graspose_test_support PUBLIC ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(graspose_test_support PUBLIC GTest::gtest Eigen3::Eigen)
 target_compile_definitions(graspose_test_support PRIVATE
   GRASPOSE_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
 
-# The synthetic APE dataset (tests/support/ape_synthetic.h), for the tests that link rigid_ape.
-add_library(graspose_ape_test_support STATIC support/ape_synthetic.cpp)
+# tests/support/rigid/: the rigid pipeline's helpers. Rendered boards at known poses
+# (rigid_synthetic.h, header only) and the synthetic APE dataset (ape_synthetic.h).
+add_library(graspose_rigid_test_support INTERFACE)
+target_include_directories(graspose_rigid_test_support INTERFACE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(graspose_rigid_test_support INTERFACE graspose::rigid_board opencv_imgproc)
+add_library(graspose_ape_test_support STATIC support/rigid/ape_synthetic.cpp)
 target_include_directories(graspose_ape_test_support PUBLIC ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(graspose_ape_test_support PUBLIC graspose::rigid_ape opencv_imgproc)
 
@@ -20,3 +25,4 @@ add_subdirectory(apps)
 
 # Nothing tracked may point outside the repository (scripts/check_self_contained.sh).
 add_test(NAME SelfContained COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_self_contained.sh)
+add_test(NAME LayeredIncludes COMMAND python3 ${PROJECT_SOURCE_DIR}/scripts/check_layers.py)

@@ -1,10 +1,15 @@
+# The graspose command-line program: the commands shared by every pipeline here, each
+# pipeline's commands in a folder of its own (rigid/, later cloth/ and nbv/).
 add_executable(graspose
   main.cpp command.cpp
   command_render_demo.cpp command_camera.cpp command_bop_info.cpp
-  command_board.cpp command_sim_capture.cpp command_capture.cpp command_augment.cpp
-  command_eval_labels.cpp command_train.cpp command_predict.cpp command_eval.cpp
-  command_demo.cpp)
+  rigid/command_board.cpp rigid/command_sim_capture.cpp rigid/command_capture.cpp
+  rigid/command_augment.cpp rigid/command_eval_labels.cpp rigid/command_train.cpp
+  rigid/command_predict.cpp rigid/command_eval.cpp rigid/command_demo.cpp)
 target_include_directories(graspose PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(graspose PRIVATE graspose::core graspose::io graspose::sim graspose::rigid graspose::rigid_ape
+target_link_libraries(graspose PRIVATE graspose::core graspose::io graspose::sim
+                                       graspose::rigid_board graspose::rigid_capture
+                                       graspose::rigid_augment graspose::rigid_sim
+                                       graspose::rigid_eval graspose::rigid_ape
                                        CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_options(graspose PRIVATE ${GRASPOSE_WARNINGS})

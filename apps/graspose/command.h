@@ -39,6 +39,12 @@ struct Command {
   std::function<CommandResult()> run;
 };
 
+/// An option check that accepts whole numbers in [min, max] and otherwise says
+/// "-5 is not in [1, 1000000]" (CLI11's own ranges print the limits of double in full).
+CLI::Validator IntRange(int64_t min, int64_t max);
+/// An option check that accepts whole numbers >= min: "-5 is below 0".
+CLI::Validator AtLeast(int64_t min);
+
 /// Adds the --json/--quiet/--threads/--log-level flags to a subcommand.
 void AddGlobalFlags(CLI::App& command, GlobalOptions& options);
 

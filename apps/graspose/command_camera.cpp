@@ -4,6 +4,7 @@
 #include <sstream>
 
 #include "command.h"
+#include "graspose/core/math.h"
 #include "graspose/io/camera_file.h"
 #include "graspose/io/image_io.h"
 
@@ -17,7 +18,7 @@ struct CameraOptions {
 };
 
 nlohmann::json IntrinsicsJson(const camera::Intrinsics& k) {
-  const double kRadToDeg = 180.0 / M_PI;
+  const double kRadToDeg = 180.0 / core::kPi;
   return {{"width_px", k.width_px},
           {"height_px", k.height_px},
           {"fx", k.fx},

@@ -7,10 +7,17 @@
 #include <ctime>
 #include <mutex>
 
+#include "graspose/core/enum_names.h"
 #include "graspose/core/error.h"
 
 namespace graspose::core {
 namespace {
+
+constexpr EnumName<LogLevel> kLogLevelNames[] = {{LogLevel::kDebug, "debug"},
+                                                 {LogLevel::kInfo, "info"},
+                                                 {LogLevel::kWarning, "warning"},
+                                                 {LogLevel::kError, "error"},
+                                                 {LogLevel::kSilent, "silent"}};
 
 LogLevel InitialLevel() {
   const char* text = std::getenv("GRASPOSE_LOG_LEVEL");
@@ -44,30 +51,10 @@ bool IsLogEnabled(LogLevel level) {
 }
 
 LogLevel ParseLogLevel(const std::string& text) {
-  if (text == "debug") return LogLevel::kDebug;
-  if (text == "info") return LogLevel::kInfo;
-  if (text == "warning") return LogLevel::kWarning;
-  if (text == "error") return LogLevel::kError;
-  if (text == "silent") return LogLevel::kSilent;
-  GRASPOSE_THROW_ARG("log level " << Quote(text)
-                                  << " is not one of debug, info, warning, error, silent");
+  return ParseEnumName(kLogLevelNames, text, "log level");
 }
 
-const char* LogLevelName(LogLevel level) {
-  switch (level) {
-    case LogLevel::kDebug:
-      return "debug";
-    case LogLevel::kInfo:
-      return "info";
-    case LogLevel::kWarning:
-      return "warning";
-    case LogLevel::kError:
-      return "error";
-    case LogLevel::kSilent:
-      return "silent";
-  }
-  return "?";
-}
+const char* LogLevelName(LogLevel level) { return EnumNameOf(kLogLevelNames, level, "LogLevel"); }
 
 void WriteLog(LogLevel level, const std::string& message) {
   if (!IsLogEnabled(level)) return;

@@ -11,22 +11,6 @@
 
 namespace graspose::core {
 
-std::string FormatDuration(double seconds) {
-  if (!std::isfinite(seconds) || seconds < 0) return "?";
-  const int64_t total = static_cast<int64_t>(std::llround(seconds));
-  char text[32];
-  if (total < 60) {
-    std::snprintf(text, sizeof(text), "%llds", static_cast<long long>(total));
-  } else if (total < 3600) {
-    std::snprintf(text, sizeof(text), "%lldm%02llds", static_cast<long long>(total / 60),
-                  static_cast<long long>(total % 60));
-  } else {
-    std::snprintf(text, sizeof(text), "%lldh%02lldm", static_cast<long long>(total / 3600),
-                  static_cast<long long>((total % 3600) / 60));
-  }
-  return text;
-}
-
 ProgressBar::ProgressBar(std::string label, int64_t total, ProgressOptions options)
     : label_(std::move(label)),
       total_(total < 0 ? 0 : total),

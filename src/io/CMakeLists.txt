@@ -1,7 +1,6 @@
-# Sources are globbed because several units land independently; CONFIGURE_DEPENDS re-globs.
-file(GLOB io_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 graspose_module(NAME io
-  SOURCES ${io_sources}
+  SOURCES atomic_file.cpp bop_dataset.cpp camera_file.cpp frame_source.cpp image_io.cpp
+          json_config.cpp ply.cpp pose_json.cpp run_folder.cpp
   PUBLIC_DEPS graspose::core graspose::geometry graspose::camera Eigen3::Eigen
               nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs
               opencv_videoio)

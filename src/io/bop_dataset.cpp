@@ -10,6 +10,7 @@
 #include "graspose/core/log.h"
 #include "graspose/io/atomic_file.h"
 #include "graspose/io/json_config.h"
+#include "graspose/io/pose_json.h"
 
 namespace graspose::io {
 namespace fs = std::filesystem;
@@ -94,14 +95,6 @@ double DeviationFromRotation(const Eigen::Matrix3d& R) {
   return std::max(orthogonality, std::abs(R.determinant() - 1.0));
 }
 
-Eigen::Matrix3d RowMajor3x3(const std::array<double, 9>& values) {
-  Eigen::Matrix3d M;
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) M(r, c) = values[3 * r + c];
-  }
-  return M;
-}
-
 Eigen::Vector3d ToVector3(const std::array<double, 3>& values) {
   return Eigen::Vector3d(values[0], values[1], values[2]);
 }
@@ -126,17 +119,9 @@ geometry::RigidTransform PoseFromRotationAndTranslationMm(const JsonFields& fiel
 
 geometry::RigidTransform ReadPose(const JsonFields& fields, const std::string& rotation_key,
                                   const std::string& translation_key) {
-  const Eigen::Matrix3d R = RowMajor3x3(fields.Required<std::array<double, 9>>(rotation_key));
+  const Eigen::Matrix3d R = RowMajorMatrix3(fields.Required<std::array<double, 9>>(rotation_key));
   const Eigen::Vector3d t_mm = ToVector3(fields.Required<std::array<double, 3>>(translation_key));
   return PoseFromRotationAndTranslationMm(fields, rotation_key, R, t_mm);
-}
-
-json RotationToJson(const Eigen::Matrix3d& R) {
-  json values = json::array();
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) values.push_back(R(r, c));
-  }
-  return values;
 }
 
 json TranslationMmToJson(const Eigen::Vector3d& p_m) {
@@ -193,7 +178,7 @@ BopCameraEntry ReadCameraEntry(const JsonFields& fields) {
                            "BOP24 camera models (non-pinhole) are not supported; expected cam_K");
   }
   BopCameraEntry camera;
-  camera.K = RowMajor3x3(fields.Required<std::array<double, 9>>("cam_K"));
+  camera.K = RowMajorMatrix3(fields.Required<std::array<double, 9>>("cam_K"));
   CheckIntrinsicMatrix(camera.K, fields.source());
   camera.depth_scale_mm = fields.ValueOr<double>("depth_scale", 1.0);
   CheckDepthScale(camera.depth_scale_mm, fields.source());
@@ -219,7 +204,7 @@ json CameraEntryToJson(const BopCameraEntry& camera) {
   entry["cam_K"] = std::move(K);
   entry["depth_scale"] = camera.depth_scale_mm;
   if (camera.X_CW.has_value()) {
-    entry["cam_R_w2c"] = RotationToJson(camera.X_CW->rotation());
+    entry["cam_R_w2c"] = RowMajorToJson(camera.X_CW->rotation());
     entry["cam_t_w2c"] = TranslationMmToJson(camera.X_CW->translation());
   }
   if (camera.view_level.has_value()) entry["view_level"] = *camera.view_level;
@@ -242,7 +227,7 @@ BopGtEntry ReadGtEntry(const JsonFields& fields) {
 json GtEntryToJson(const BopGtEntry& gt) {
   json entry;
   entry["obj_id"] = gt.obj_id;
-  entry["cam_R_m2c"] = RotationToJson(gt.X_CO.rotation());
+  entry["cam_R_m2c"] = RowMajorToJson(gt.X_CO.rotation());
   entry["cam_t_m2c"] = TranslationMmToJson(gt.X_CO.translation());
   return entry;
 }
@@ -546,7 +531,7 @@ BopObjectInfo ReadObjectInfo(const JsonFields& fields, int obj_id) {
                                "(0, 0, 0, 1)");
       }
       const Eigen::Matrix3d R =
-          RowMajor3x3({m[0], m[1], m[2], m[4], m[5], m[6], m[8], m[9], m[10]});
+          RowMajorMatrix3({m[0], m[1], m[2], m[4], m[5], m[6], m[8], m[9], m[10]});
       const Eigen::Vector3d t_mm(m[3], m[7], m[11]);
       info.symmetries_discrete.push_back(PoseFromRotationAndTranslationMm(fields, key, R, t_mm));
     }

@@ -11,6 +11,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "graspose/camera/opencv_camera.h"
 #include "graspose/core/error.h"
 #include "graspose/io/atomic_file.h"
 
@@ -200,30 +201,17 @@ camera::Intrinsics ParseOpenCvCamera(const std::string& text, int fallback_width
   return intrinsics;
 }
 
-cv::Mat ToCvMat(int rows, int cols, const double* values) {
-  cv::Mat mat(rows, cols, CV_64F);
-  for (int r = 0; r < rows; ++r) {
-    for (int c = 0; c < cols; ++c) mat.at<double>(r, c) = values[r * cols + c];
-  }
-  return mat;
-}
-
 std::string FormatOpenCvCamera(const camera::Intrinsics& intrinsics, CameraFormat format) {
   const int flags = cv::FileStorage::WRITE | cv::FileStorage::MEMORY |
                     (format == CameraFormat::kOpenCvXml ? cv::FileStorage::FORMAT_XML
                                                         : cv::FileStorage::FORMAT_YAML);
   cv::FileStorage storage(format == CameraFormat::kOpenCvXml ? ".xml" : ".yml", flags);
   GRASPOSE_CHECK_INTERNAL(storage.isOpened(), "cv::FileStorage did not open in memory");
-  const std::array<double, 9> k = {intrinsics.fx, 0.0, intrinsics.cx, 0.0, intrinsics.fy,
-                                   intrinsics.cy, 0.0, 0.0,           1.0};
-  const std::array<double, 8> d = intrinsics.distortion.ToArray();
-  const camera::Distortion& distortion = intrinsics.distortion;
-  // calibrateCamera's usual 5 coefficients unless the rational model is in use.
-  const bool rational = distortion.k4 != 0.0 || distortion.k5 != 0.0 || distortion.k6 != 0.0;
   storage << "image_width" << intrinsics.width_px;
   storage << "image_height" << intrinsics.height_px;
-  storage << "camera_matrix" << ToCvMat(3, 3, k.data());
-  storage << "distortion_coefficients" << ToCvMat(1, rational ? 8 : 5, d.data());
+  storage << "camera_matrix" << camera::CvCameraMatrix(intrinsics);
+  // calibrateCamera's usual 5 coefficients unless the rational model is in use.
+  storage << "distortion_coefficients" << camera::CvDistortion(intrinsics.distortion);
   return storage.releaseAndGetString();
 }
 

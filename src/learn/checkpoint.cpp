@@ -225,6 +225,7 @@ nlohmann::json ToJson(const CheckpointManifest& manifest) {
           {"epoch", manifest.epoch},
           {"dataset_fingerprint", manifest.dataset_fingerprint},
           {"metrics", manifest.metrics},
+          {"training", manifest.training},
           {"created_utc", manifest.created_utc},
           {"has_optimizer", manifest.has_optimizer}};
 }
@@ -254,6 +255,11 @@ CheckpointManifest CheckpointManifestFromJson(const nlohmann::json& json, const 
   }
   manifest.dataset_fingerprint = fields.ValueOr<std::string>("dataset_fingerprint", "");
   manifest.metrics = fields.ValueOr<nlohmann::json>("metrics", nlohmann::json::object());
+  manifest.training = fields.ValueOr<nlohmann::json>("training", nlohmann::json::object());
+  if (!manifest.training.is_object()) {
+    fields.ThrowFieldError("training",
+                           "expected an object, got " + io::JsonValueForMessage(manifest.training));
+  }
   manifest.created_utc = fields.ValueOr<std::string>("created_utc", "");
   manifest.has_optimizer = fields.Required<bool>("has_optimizer");
   fields.RejectUnknownKeys();

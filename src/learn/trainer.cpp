@@ -3,13 +3,20 @@
 #include <cmath>
 #include <sstream>
 
+#include "graspose/core/enum_names.h"
 #include "graspose/core/error.h"
+#include "graspose/core/math.h"
 #include "graspose/io/json_config.h"
 
 namespace graspose::learn {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+constexpr core::EnumName<ScheduleKind> kScheduleKindNames[] = {
+    {ScheduleKind::kConstant, "constant"},
+    {ScheduleKind::kStep, "step"},
+    {ScheduleKind::kCosine, "cosine"}};
+
+using core::kPi;
 
 std::string DescribeNonFinite(double value) {
   if (std::isnan(value)) return "NaN";
@@ -31,24 +38,11 @@ std::string DescribeNonFinite(double value) {
 }  // namespace
 
 const char* ScheduleKindName(ScheduleKind kind) {
-  switch (kind) {
-    case ScheduleKind::kConstant:
-      return "constant";
-    case ScheduleKind::kStep:
-      return "step";
-    case ScheduleKind::kCosine:
-      return "cosine";
-  }
-  return "?";
+  return core::EnumNameOf(kScheduleKindNames, kind, "ScheduleKind");
 }
 
 ScheduleKind ParseScheduleKind(const std::string& text) {
-  for (const ScheduleKind kind :
-       {ScheduleKind::kConstant, ScheduleKind::kStep, ScheduleKind::kCosine}) {
-    if (text == ScheduleKindName(kind)) return kind;
-  }
-  GRASPOSE_THROW_ARG("learning-rate schedule " << core::Quote(text)
-                                               << " is not one of constant, step, cosine");
+  return core::ParseEnumName(kScheduleKindNames, text, "learning-rate schedule");
 }
 
 void LearningRateScheduleConfig::ValidateOrThrow() const {

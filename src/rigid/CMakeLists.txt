@@ -1,18 +1,11 @@
-# The rigid-object pipeline, in two static libraries:
-#  - graspose::rigid: marker boards, capture labelling, blending, simulated sessions, pose
-#    evaluation and overlays; free of torch, so its many tests start without loading libtorch.
-#  - graspose::rigid_ape: the APE pose network (ape_*.cpp: networks, training data, training,
-#    estimation), which needs graspose::learn and libtorch.
-file(GLOB rigid_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-file(GLOB rigid_ape_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ape_*.cpp)
-list(REMOVE_ITEM rigid_sources ${rigid_ape_sources})
-graspose_module(NAME rigid
-  SOURCES ${rigid_sources}
-  PUBLIC_DEPS graspose::core graspose::geometry graspose::camera graspose::io graspose::sim
-              graspose::learn_base Eigen3::Eigen
-              opencv_core opencv_imgproc
-  PRIVATE_DEPS opencv_aruco opencv_calib3d opencv_photo)
-graspose_module(NAME rigid_ape
-  SOURCES ${rigid_ape_sources}
-  PUBLIC_DEPS graspose::rigid graspose::learn
-  PRIVATE_DEPS opencv_imgcodecs)
+# The rigid-object pipeline (thesis 3.3.1 and 4.1), one static library a concern. Each room's
+# public headers live in include/graspose/rigid/<room>/ and its tests in tests/rigid/<room>/.
+# Rooms depend one way: object <- board <- capture; object <- eval <- sim (with board);
+# augment (alone); ape <- object, augment, eval. Only ape links libtorch.
+add_subdirectory(object)
+add_subdirectory(board)
+add_subdirectory(eval)
+add_subdirectory(capture)
+add_subdirectory(augment)
+add_subdirectory(sim)
+add_subdirectory(ape)

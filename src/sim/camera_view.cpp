@@ -4,12 +4,13 @@
 #include <cmath>
 
 #include "graspose/core/error.h"
+#include "graspose/core/math.h"
 #include "graspose/sim/world.h"
 
 namespace graspose::sim {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using core::kPi;
 
 // diag(1, -1, -1): flips y (down <-> up) and z (forward <-> backward). Its own inverse.
 const Eigen::Matrix3d& OpenCvToMujocoFlip() {

@@ -6,8 +6,10 @@
 #include <sstream>
 
 #include "graspose/core/error.h"
+#include "graspose/core/math.h"
 #include "graspose/io/image_io.h"
 #include "graspose/io/json_config.h"
+#include "graspose/io/pose_json.h"
 #include "graspose/sim/camera_view.h"
 #include "graspose/sim/mjcf_text.h"
 #include "graspose/sim/renderer.h"
@@ -16,7 +18,7 @@
 namespace graspose::sim {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using core::kPi;
 // Image size limits of DemoRenderConfig.
 constexpr int kMinImageSize = 16;
 constexpr int kMaxImageSize = 4096;
@@ -197,7 +199,7 @@ DemoRenderSummary RenderDemoWorld(const std::filesystem::path& out_dir,
     objects.push_back({{"name", object.name},
                        {"shape", object.shape},
                        {"size_m", {object.size_m.x(), object.size_m.y(), object.size_m.z()}},
-                       {"X_WO", PoseToJson(world.X_WB(body))},
+                       {"X_WO", io::PoseToJson(world.X_WB(body), "R_row_major")},
                        {"visible_pixels", visible}});
   }
   summary.warning_count = world.warning_count();
@@ -208,7 +210,7 @@ DemoRenderSummary RenderDemoWorld(const std::filesystem::path& out_dir,
                                  {{"width_px", k.width_px},
                                   {"height_px", k.height_px},
                                   {"cam_K", {k.fx, 0.0, k.cx, 0.0, k.fy, k.cy, 0.0, 0.0, 1.0}},
-                                  {"X_WC", PoseToJson(summary.X_WC)},
+                                  {"X_WC", io::PoseToJson(summary.X_WC, "R_row_major")},
                                   {"near_m", result.near_m},
                                   {"far_m", result.far_m}}},
                                 {"depth_unit_mm", 1.0},

@@ -8,8 +8,8 @@
 #include <nlohmann/json.hpp>
 
 #include "graspose/io/atomic_file.h"
-#include "support/cli_run.h"
-#include "support/temp_dir.h"
+#include "support/common/cli_run.h"
+#include "support/common/temp_dir.h"
 
 namespace graspose {
 namespace {
@@ -52,6 +52,18 @@ TEST(Cli, NoOrUnknownSubcommandIsAUserError) {
   const RunResult run = RunCli("fly");
   EXPECT_EQ(run.exit_code, 1);
   EXPECT_THAT(run.err, HasSubstr("fly"));
+}
+
+TEST(Cli, AnOptionOutOfRangeSaysTheRangeInShort) {
+  const RunResult frames = RunCli("sim-capture --out /nonexistent/x --frames -5");
+  EXPECT_EQ(frames.exit_code, 1);
+  EXPECT_THAT(frames.err, HasSubstr("--frames: -5 is not in [1, 1000000]"));
+  EXPECT_LT(frames.err.size(), 300u) << frames.err;
+  const RunResult threads = RunCli("version --threads 2000");
+  EXPECT_EQ(threads.exit_code, 1);
+  EXPECT_THAT(threads.err, HasSubstr("2000 is not in [0, 1024]"));
+  const RunResult seed = RunCli("sim-capture --out /nonexistent/x --seed 1.5");
+  EXPECT_THAT(seed.err, HasSubstr("1.5 is not a whole number"));
 }
 
 TEST(Cli, BadCameraFileIsOneLineNamingTheFile) {

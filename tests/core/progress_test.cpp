@@ -15,13 +15,6 @@ int CountLines(const std::string& text) {
   return static_cast<int>(std::count(text.begin(), text.end(), '\n'));
 }
 
-TEST(FormatDuration, HumanReadable) {
-  EXPECT_EQ(FormatDuration(42), "42s");
-  EXPECT_EQ(FormatDuration(185), "3m05s");
-  EXPECT_EQ(FormatDuration(3720), "1h02m");
-  EXPECT_EQ(FormatDuration(-1), "?");
-}
-
 TEST(ProgressBar, PlainModePrintsALineEveryInterval) {
   std::ostringstream out;
   double now = 0.0;

@@ -10,6 +10,7 @@
 #include <utility>
 #include <vector>
 
+#include "graspose/core/math.h"
 #include "graspose/core/random.h"
 #include "graspose/geometry/box.h"
 #include "graspose/geometry/rotation.h"
@@ -19,7 +20,7 @@ namespace {
 
 using ::testing::HasSubstr;
 
-constexpr double kPi = 3.14159265358979323846;
+using core::kPi;
 constexpr double kDeg = kPi / 180.0;
 // A few double roundings on metre-sized values.
 constexpr double kTolerance = 1e-12;

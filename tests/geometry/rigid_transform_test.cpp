@@ -10,9 +10,10 @@
 #include <stdexcept>
 #include <vector>
 
+#include "graspose/core/math.h"
 #include "graspose/core/random.h"
 #include "graspose/geometry/rotation.h"
-#include "support/geometry_matchers.h"
+#include "support/common/geometry_matchers.h"
 
 namespace graspose::geometry {
 namespace {
@@ -22,7 +23,7 @@ using graspose::testing::IsNearRotation;
 using graspose::testing::IsNearTransform;
 using ::testing::HasSubstr;
 
-constexpr double kPi = 3.14159265358979323846;
+using core::kPi;
 // A handful of double roundings on unit-sized quantities.
 constexpr double kTightTolerance = 1e-14;
 // Round trips through a conversion and back (a few dozen flops on unit-sized values).

@@ -10,8 +10,9 @@
 #include <stdexcept>
 #include <vector>
 
+#include "graspose/core/math.h"
 #include "graspose/core/random.h"
-#include "support/geometry_matchers.h"
+#include "support/common/geometry_matchers.h"
 
 namespace graspose::geometry {
 namespace {
@@ -19,7 +20,7 @@ namespace {
 using graspose::testing::IsNearRotation;
 using ::testing::HasSubstr;
 
-constexpr double kPi = 3.14159265358979323846;
+using core::kPi;
 constexpr double kDeg = kPi / 180.0;
 // A handful of double roundings on unit-sized quantities.
 constexpr double kTightTolerance = 1e-14;

@@ -1,6 +1,5 @@
-# One test executable per *_test.cpp file.
-file(GLOB io_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
-foreach(test_source ${io_tests})
-  get_filename_component(unit ${test_source} NAME_WE)
-  graspose_test(NAME io_${unit} SOURCES ${test_source} DEPS graspose::io)
+# One test executable per unit.
+foreach(unit atomic_file bop_dataset camera_file frame_source image_io json_config ply pose_json
+        run_folder)
+  graspose_test(NAME io_${unit}_test SOURCES ${unit}_test.cpp DEPS graspose::io)
 endforeach()

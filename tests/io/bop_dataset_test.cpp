@@ -10,9 +10,9 @@
 #include "graspose/core/random.h"
 #include "graspose/io/atomic_file.h"
 #include "graspose/io/json_config.h"
-#include "support/camera_fixtures.h"
-#include "support/error_messages.h"
-#include "support/temp_dir.h"
+#include "support/common/camera_fixtures.h"
+#include "support/common/error_messages.h"
+#include "support/common/temp_dir.h"
 
 namespace graspose::io {
 namespace {

@@ -11,8 +11,8 @@
 #include <vector>
 
 #include "graspose/io/atomic_file.h"
-#include "support/camera_fixtures.h"
-#include "support/temp_dir.h"
+#include "support/common/camera_fixtures.h"
+#include "support/common/temp_dir.h"
 
 namespace graspose::io {
 namespace {

@@ -18,8 +18,8 @@
 #include "graspose/core/random.h"
 #include "graspose/io/atomic_file.h"
 #include "graspose/io/image_io.h"
-#include "support/error_messages.h"
-#include "support/temp_dir.h"
+#include "support/common/error_messages.h"
+#include "support/common/temp_dir.h"
 
 namespace graspose::io {
 namespace {

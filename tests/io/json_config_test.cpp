@@ -10,8 +10,8 @@
 #include "graspose/core/error.h"
 #include "graspose/core/random.h"
 #include "graspose/io/atomic_file.h"
-#include "support/error_messages.h"
-#include "support/temp_dir.h"
+#include "support/common/error_messages.h"
+#include "support/common/temp_dir.h"
 
 namespace graspose::io {
 namespace {

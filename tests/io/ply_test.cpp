@@ -4,7 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "graspose/io/atomic_file.h"
-#include "support/temp_dir.h"
+#include "support/common/temp_dir.h"
 
 namespace graspose::io {
 namespace {

@@ -21,8 +21,8 @@
 #include "graspose/learn/resnet.h"
 #include "graspose/learn/torch_setup.h"
 #include "graspose/learn/trainer.h"
-#include "support/learn_test_util.h"
-#include "support/temp_dir.h"
+#include "support/common/learn_test_util.h"
+#include "support/common/temp_dir.h"
 
 namespace graspose::learn {
 namespace {

@@ -11,7 +11,7 @@
 #include <thread>
 #include <vector>
 
-#include "support/learn_test_util.h"
+#include "support/common/learn_test_util.h"
 
 namespace graspose::learn {
 namespace {

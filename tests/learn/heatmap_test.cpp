@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "graspose/core/random.h"
-#include "support/learn_test_util.h"
+#include "support/common/learn_test_util.h"
 
 namespace graspose::learn {
 namespace {

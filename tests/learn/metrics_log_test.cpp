@@ -12,8 +12,8 @@
 
 #include "graspose/io/atomic_file.h"
 #include "graspose/io/image_io.h"
-#include "support/learn_test_util.h"
-#include "support/temp_dir.h"
+#include "support/common/learn_test_util.h"
+#include "support/common/temp_dir.h"
 
 namespace graspose::learn {
 namespace {

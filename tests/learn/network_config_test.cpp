@@ -5,7 +5,7 @@
 
 #include <stdexcept>
 
-#include "support/learn_test_util.h"
+#include "support/common/learn_test_util.h"
 
 namespace graspose::learn {
 namespace {

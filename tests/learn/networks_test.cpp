@@ -13,7 +13,7 @@
 #include "graspose/learn/hourglass.h"
 #include "graspose/learn/resnet.h"
 #include "graspose/learn/torch_setup.h"
-#include "support/learn_test_util.h"
+#include "support/common/learn_test_util.h"
 
 namespace graspose::learn {
 namespace {

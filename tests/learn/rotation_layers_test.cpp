@@ -13,11 +13,12 @@
 #include <string>
 #include <vector>
 
+#include "graspose/core/math.h"
 #include "graspose/core/random.h"
 #include "graspose/geometry/rotation.h"
 #include "graspose/learn/resnet.h"
 #include "graspose/learn/torch_setup.h"
-#include "support/learn_test_util.h"
+#include "support/common/learn_test_util.h"
 
 namespace graspose::learn {
 namespace {
@@ -25,7 +26,7 @@ namespace {
 using graspose::testing::LearnMessageOf;
 using ::testing::HasSubstr;
 
-constexpr double kPi = 3.14159265358979323846;
+using core::kPi;
 // Orthonormality and det in float64: a 3x3 SVD and two products are good to ~1e-15; 1e-12
 // leaves room for LAPACK's own tolerance while catching any real error.
 constexpr double kOrthoToleranceDouble = 1e-12;

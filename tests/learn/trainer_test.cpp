@@ -6,7 +6,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "support/learn_test_util.h"
+#include "support/common/learn_test_util.h"
 
 namespace graspose::learn {
 namespace {

@@ -7,9 +7,10 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "graspose/core/math.h"
 #include "graspose/core/random.h"
 #include "graspose/sim/world.h"
-#include "support/camera_fixtures.h"
+#include "support/common/camera_fixtures.h"
 
 namespace graspose::sim {
 namespace {
@@ -17,7 +18,7 @@ namespace {
 using ::testing::HasSubstr;
 using testing::SquarePixels;
 
-constexpr double kPi = 3.14159265358979323846;
+using core::kPi;
 // Round trips and the flip are exact up to a few double roundings.
 constexpr double kExactTolerance = 1e-12;
 

@@ -12,7 +12,7 @@
 #include "graspose/sim/camera_view.h"
 #include "graspose/sim/renderer.h"
 #include "graspose/sim/world.h"
-#include "support/temp_dir.h"
+#include "support/common/temp_dir.h"
 
 namespace graspose::sim {
 namespace {

@@ -3,7 +3,6 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
-#include <nlohmann/json.hpp>
 
 namespace graspose::sim {
 namespace {
@@ -20,14 +19,6 @@ TEST(MjcfPoseAttributes, WritesPositionAndQuaternionWxyz) {
                                    Eigen::Vector3d(0.25, -1.5, 2.0));
   const std::string text = MjcfPoseAttributes(X);
   EXPECT_EQ(text.substr(0, text.find(" quat=")), "pos=\"0.25 -1.5 2\"");
-}
-
-TEST(PoseToJson, RotationRowMajorAndTranslationInMetres) {
-  Eigen::Matrix3d R;
-  R << 0, -1, 0, 1, 0, 0, 0, 0, 1;
-  const nlohmann::json json = PoseToJson(geometry::RigidTransform(R, Eigen::Vector3d(1, 2, 3)));
-  EXPECT_EQ(json.at("R_row_major"), nlohmann::json({0, -1, 0, 1, 0, 0, 0, 0, 1}));
-  EXPECT_EQ(json.at("t_m"), nlohmann::json({1, 2, 3}));
 }
 
 }  // namespace

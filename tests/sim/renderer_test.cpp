@@ -16,7 +16,7 @@
 #include "graspose/core/random.h"
 #include "graspose/sim/camera_view.h"
 #include "graspose/sim/world.h"
-#include "support/camera_fixtures.h"
+#include "support/common/camera_fixtures.h"
 
 namespace graspose::sim {
 namespace {

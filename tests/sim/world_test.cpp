@@ -11,8 +11,9 @@
 #include <string>
 #include <vector>
 
+#include "graspose/core/math.h"
 #include "graspose/core/random.h"
-#include "support/temp_dir.h"
+#include "support/common/temp_dir.h"
 
 namespace graspose::sim {
 namespace {
@@ -21,7 +22,7 @@ using ::testing::AllOf;
 using ::testing::HasSubstr;
 using ::testing::Not;
 
-constexpr double kPi = 3.14159265358979323846;
+using core::kPi;
 // Poses read back from MuJoCo go through its double-precision kinematics only.
 constexpr double kPoseTolerance = 1e-12;
 

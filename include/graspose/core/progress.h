@@ -11,6 +11,8 @@
 #include <iosfwd>
 #include <string>
 
+#include "graspose/core/format.h"  // FormatDuration (the bar prints durations with it)
+
 namespace graspose::core {
 
 /// How a ProgressBar reports. Every field has a working default.
@@ -28,9 +30,6 @@ struct ProgressOptions {
   /// Clock in seconds; empty means std::chrono::steady_clock. Tests inject a fake clock.
   std::function<double()> now_s;
 };
-
-/// Formats a duration for humans: "42s", "3m05s", "1h02m".
-std::string FormatDuration(double seconds);
 
 /// Reports progress of a loop of `total` items (0 when unknown).
 class ProgressBar {

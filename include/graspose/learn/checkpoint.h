@@ -63,6 +63,10 @@ struct CheckpointManifest {
   std::string dataset_fingerprint;
   /// Metrics at this checkpoint ({"val_rotation_deg": 4.2, ...}); finite numbers only.
   nlohmann::json metrics = nlohmann::json::object();
+  /// The training loop's state, so that a resumed run continues exactly (training_loop.h):
+  /// {"early_stopping": EarlyStopping::State(), "train_time_s": seconds}; {} for a model that
+  /// is not resumed from (a best-model folder) or was written by another loop.
+  nlohmann::json training = nlohmann::json::object();
   /// UTC creation time, ISO 8601 ("2024-05-01T12:00:00Z"); set by SaveCheckpoint.
   std::string created_utc;
   /// Whether optimizer.pt is present; set by SaveCheckpoint.

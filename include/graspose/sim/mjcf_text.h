@@ -3,7 +3,6 @@
 #pragma once
 
 #include <initializer_list>
-#include <nlohmann/json_fwd.hpp>
 #include <string>
 
 #include "graspose/geometry/rigid_transform.h"
@@ -17,8 +16,5 @@ std::string MjcfNumbers(std::initializer_list<double> values);
 /// The MJCF pose attributes of a body or geom at X_PB in its parent P:
 /// `pos="x y z" quat="w x y z"` (m; quaternion (w, x, y, z) as MuJoCo reads it).
 std::string MjcfPoseAttributes(const geometry::RigidTransform& X_PB);
-
-/// X as JSON: {"R_row_major": [9 numbers], "t_m": [x, y, z]} (rotation row by row; metres).
-nlohmann::json PoseToJson(const geometry::RigidTransform& X);
 
 }  // namespace graspose::sim

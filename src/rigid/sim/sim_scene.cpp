@@ -1,0 +1,733 @@
+#include "graspose/rigid/sim/sim_scene.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
+
+#include "graspose/core/error.h"
+#include "graspose/core/log.h"
+#include "graspose/core/math.h"
+#include "graspose/core/process.h"
+#include "graspose/core/random.h"
+#include "graspose/io/camera_file.h"
+#include "graspose/io/frame_source.h"
+#include "graspose/io/image_io.h"
+#include "graspose/io/json_config.h"
+#include "graspose/sim/camera_view.h"
+#include "graspose/sim/mjcf_text.h"
+#include "graspose/sim/renderer.h"
+#include "graspose/sim/world.h"
+
+namespace graspose::rigid {
+namespace fs = std::filesystem;
+
+namespace {
+
+using core::kPi;
+constexpr double kDegToRad = kPi / 180.0;
+// The largest texture side MuJoCo is given (px).
+constexpr int kMaxTextureSide = 8192;
+
+// The table: top half extents (m), centred over the world origin.
+constexpr double kTableHalfX_m = 0.8;
+constexpr double kTableHalfY_m = 0.5;
+constexpr double kTableHalfThickness_m = 0.02;
+// The printed plane floats this far above the foam board's top face (m), so the two never
+// fight over depth: ~30 depth-buffer steps at 1 m with the near clip below.
+constexpr double kPrintGap_m = 2e-4;
+// The camera stays this far above the table top (m) and this far outside the object's
+// bounding sphere (m).
+constexpr double kMinCameraHeightAboveTable_m = 0.02;
+constexpr double kCameraClearance_m = 0.05;
+// Clip distances of every view (m): nothing of interest is nearer than the clearance, and the
+// far clip takes in the floor and the sky.
+constexpr double kNear_m = 0.01;
+constexpr double kFar_m = 30.0;
+// Speed variation of the hand-held orbit (rad) and the wander / roll frequencies (Hz): slow
+// drifts of a hand, much slower than the shake.
+constexpr double kAzimuthVariation_rad = 0.2;
+constexpr double kSlowDriftMinHz = 0.05;
+constexpr double kSlowDriftMaxHz = 0.3;
+// A glance away lasts this long (s), a raised-cosine pan there and back.
+constexpr double kGlanceDuration_s = 1.5;
+// The share of a light's colour tint left after the camera's automatic white balance (webcams
+// and phones keep a slight warm or cool cast).
+constexpr double kWhiteBalanceKeptTint = 0.35;
+// The fill light's intensity relative to the key light.
+constexpr double kFillLightRatio = 0.3;
+// Geom group of the object (drawn alone for the full silhouette).
+constexpr int kObjectGeomGroup = 3;
+// Random streams (core::Rng::Fork).
+constexpr uint64_t kAppearanceStream = 1;
+constexpr uint64_t kPathStream = 2;
+constexpr uint64_t kNoiseStream = 3;
+
+constexpr const char* kBoardTextureFile = "board_texture.png";
+constexpr const char* kMeshFile = "object_mesh.stl";
+constexpr const char* kBoardBody = "board";
+constexpr const char* kBoardPlaneGeom = "board_plane";
+
+// ---------------------------------------------------------------------------------------------
+// Small helpers
+
+std::string Vec(const Eigen::Vector3d& v) { return sim::MjcfNumbers({v.x(), v.y(), v.z()}); }
+
+geometry::RigidTransform RotationZ(double angle_rad, const Eigen::Vector3d& p) {
+  return geometry::RigidTransform::FromRvecTvec(Eigen::Vector3d(0.0, 0.0, angle_rad), p);
+}
+
+// An approximation of a black body's colour at temperature_k (1000-40000 K), as linear RGB in
+// [0, 1] with the largest channel 1 (fits of Planck's law by Tanner Helland, 2012).
+Eigen::Vector3d ColourOfTemperature(double temperature_k) {
+  const double t = temperature_k / 100.0;
+  double r = 255.0, g = 0.0, b = 255.0;
+  if (t > 66.0) {
+    r = 329.698727446 * std::pow(t - 60.0, -0.1332047592);
+    g = 288.1221695283 * std::pow(t - 60.0, -0.0755148492);
+  } else {
+    g = 99.4708025861 * std::log(t) - 161.1195681661;
+  }
+  if (t < 66.0) b = t <= 19.0 ? 0.0 : 138.5177312231 * std::log(t - 10.0) - 305.0447927307;
+  Eigen::Vector3d rgb = Eigen::Vector3d(r, g, b).cwiseMax(0.0).cwiseMin(255.0) / 255.0;
+  return rgb / rgb.maxCoeff();
+}
+
+double Lerp(const std::array<double, 2>& range, double fraction) {
+  return range[0] + (range[1] - range[0]) * fraction;
+}
+
+double Draw(core::Rng& rng, const std::array<double, 2>& range) {
+  return range[0] == range[1] ? range[0] : rng.Uniform(range[0], range[1]);
+}
+
+// A smooth random signal in [-1, 1]: a normalised sum of sines.
+class SmoothSignal {
+ public:
+  SmoothSignal() = default;
+  // Components at base_frequency times the given ratios (each jittered by +-15%), with the
+  // given weights and random phases.
+  static SmoothSignal Harmonics(core::Rng& rng, double base_frequency,
+                                std::initializer_list<double> ratios,
+                                std::initializer_list<double> weights) {
+    SmoothSignal signal;
+    auto weight = weights.begin();
+    for (double ratio : ratios) {
+      signal.AddWave(rng, *weight++, base_frequency * ratio * rng.Uniform(0.85, 1.15));
+    }
+    return signal;
+  }
+  // `count` equal components at frequencies uniform in [low, high].
+  static SmoothSignal Band(core::Rng& rng, int count, double low, double high) {
+    SmoothSignal signal;
+    for (int i = 0; i < count; ++i) signal.AddWave(rng, 1.0, rng.Uniform(low, high));
+    return signal;
+  }
+  double operator()(double x) const {
+    double value = 0.0;
+    for (const Wave& wave : waves_) {
+      value += wave.amplitude * std::sin(2.0 * kPi * wave.frequency * x + wave.phase);
+    }
+    return total_amplitude_ > 0.0 ? value / total_amplitude_ : 0.0;
+  }
+
+ private:
+  struct Wave {
+    double amplitude;
+    double frequency;
+    double phase;
+  };
+  void AddWave(core::Rng& rng, double amplitude, double frequency) {
+    waves_.push_back({amplitude, frequency, rng.Uniform(0.0, 2.0 * kPi)});
+    total_amplitude_ += amplitude;
+  }
+  std::vector<Wave> waves_;
+  double total_amplitude_ = 0.0;
+};
+
+// One pan of the look-at point away from the object and back.
+struct Glance {
+  double centre_s;
+  Eigen::Vector3d offset_W;
+};
+
+// Everything random about the camera path, drawn once per session.
+struct PathParameters {
+  double azimuth_start_rad = 0.0;
+  double turntable_start_rad = 0.0;
+  SmoothSignal azimuth, elevation, distance, roll;
+  std::array<SmoothSignal, 3> wander, shake_position, shake_rotation;
+  std::vector<Glance> glances;
+};
+
+PathParameters DrawPath(const SimCaptureConfig& config, core::Rng rng) {
+  PathParameters path;
+  const double duration_s = config.frames / config.fps;
+  path.azimuth_start_rad = rng.Uniform(0.0, 2.0 * kPi);
+  path.turntable_start_rad = rng.Uniform(0.0, 2.0 * kPi);
+  const double azimuth_cycles = config.mode == SimCaptureMode::kHandheld ? config.loops : 1.5;
+  path.azimuth = SmoothSignal::Harmonics(rng, azimuth_cycles, {1.0, 2.3}, {1.0, 0.4});
+  path.elevation =
+      SmoothSignal::Harmonics(rng, config.elevation_cycles, {1.0, 1.9, 3.3}, {1.0, 0.3, 0.12});
+  path.distance =
+      SmoothSignal::Harmonics(rng, config.distance_cycles, {1.0, 2.1, 3.7}, {1.0, 0.3, 0.12});
+  path.roll = SmoothSignal::Band(rng, 2, kSlowDriftMinHz, kSlowDriftMaxHz);
+  for (int axis = 0; axis < 3; ++axis) {
+    path.wander[axis] = SmoothSignal::Band(rng, 2, kSlowDriftMinHz, kSlowDriftMaxHz);
+    path.shake_position[axis] = SmoothSignal::Band(rng, 3, config.shake_frequency_range_hz[0],
+                                                   config.shake_frequency_range_hz[1]);
+    path.shake_rotation[axis] = SmoothSignal::Band(rng, 3, config.shake_frequency_range_hz[0],
+                                                   config.shake_frequency_range_hz[1]);
+  }
+  const int glances =
+      static_cast<int>(std::lround(config.look_away_fraction * duration_s / kGlanceDuration_s));
+  for (int i = 0; i < glances; ++i) {
+    const double azimuth = rng.Uniform(0.0, 2.0 * kPi);
+    path.glances.push_back(
+        {rng.Uniform(0.0, duration_s),
+         config.look_away_distance_m * Eigen::Vector3d(std::cos(azimuth), std::sin(azimuth), 0.0)});
+  }
+  return path;
+}
+
+// Raised-cosine bump: 1 at u = 0, falling smoothly to 0 at |u| = 1/2.
+double Bump(double u) { return std::abs(u) >= 0.5 ? 0.0 : 0.5 * (1.0 + std::cos(2.0 * kPi * u)); }
+
+SimSessionAppearance DrawAppearance(const SimCaptureConfig& config, core::Rng rng) {
+  SimSessionAppearance look;
+  const double key_azimuth = rng.Uniform(0.0, 2.0 * kPi);
+  const double key_elevation = Draw(rng, config.light_elevation_range_deg) * kDegToRad;
+  look.key_light_direction_W =
+      -Eigen::Vector3d(std::cos(key_elevation) * std::cos(key_azimuth),
+                       std::cos(key_elevation) * std::sin(key_azimuth), std::sin(key_elevation));
+  // The fill light comes from the other side, fairly high.
+  const double fill_azimuth = key_azimuth + kPi + rng.Uniform(-0.5, 0.5);
+  const double fill_elevation = rng.Uniform(45.0, 75.0) * kDegToRad;
+  look.fill_light_direction_W =
+      -Eigen::Vector3d(std::cos(fill_elevation) * std::cos(fill_azimuth),
+                       std::cos(fill_elevation) * std::sin(fill_azimuth), std::sin(fill_elevation));
+  look.light_intensity = Draw(rng, config.light_intensity_range);
+  look.light_temperature_k = Draw(rng, config.light_temperature_range_k);
+  look.ambient = Draw(rng, config.ambient_range);
+
+  // Tables seen in labs and homes: wood, light wood, white, grey, dark, a green cutting mat.
+  static const std::array<Eigen::Vector3d, 6> kTableColours = {
+      Eigen::Vector3d(0.55, 0.38, 0.22), Eigen::Vector3d(0.76, 0.61, 0.42),
+      Eigen::Vector3d(0.86, 0.86, 0.84), Eigen::Vector3d(0.45, 0.46, 0.48),
+      Eigen::Vector3d(0.17, 0.17, 0.19), Eigen::Vector3d(0.20, 0.40, 0.30)};
+  static const std::array<const char*, 3> kPatterns = {"plain", "speckled", "checkered"};
+  if (config.vary_table) {
+    const Eigen::Vector3d base = kTableColours[rng.UniformInt(0, kTableColours.size() - 1)];
+    const Eigen::Vector3d jitter(rng.Uniform(-0.05, 0.05), rng.Uniform(-0.05, 0.05),
+                                 rng.Uniform(-0.05, 0.05));
+    look.table_rgb = (base + jitter).cwiseMax(0.0).cwiseMin(1.0);
+    look.table_pattern = kPatterns[rng.UniformInt(0, kPatterns.size() - 1)];
+  }
+  const double sky_level = rng.Uniform(0.45, 0.8);
+  look.sky_top_rgb = Eigen::Vector3d(sky_level * rng.Uniform(0.9, 1.0),
+                                     sky_level * rng.Uniform(0.9, 1.0), sky_level);
+  look.sky_bottom_rgb = 0.4 * look.sky_top_rgb;
+  return look;
+}
+
+// Binary little-endian STL of a mesh (MuJoCo 2.2 reads STL; vertices already in metres).
+std::vector<unsigned char> EncodeBinaryStl(const io::Mesh& mesh) {
+  const uint32_t count = static_cast<uint32_t>(mesh.triangles.cols());
+  std::vector<unsigned char> bytes(84 + 50 * static_cast<size_t>(count), 0);
+  const char header[] = "graspose sim-capture object mesh";
+  std::memcpy(bytes.data(), header, sizeof(header) - 1);
+  auto put_u32 = [&bytes](size_t at, uint32_t value) {
+    for (int i = 0; i < 4; ++i) bytes[at + i] = static_cast<unsigned char>(value >> (8 * i));
+  };
+  auto put_float = [&put_u32](size_t at, double value) {
+    const float f = static_cast<float>(value);
+    uint32_t bits = 0;
+    std::memcpy(&bits, &f, 4);
+    put_u32(at, bits);
+  };
+  put_u32(80, count);
+  for (uint32_t t = 0; t < count; ++t) {
+    const size_t at = 84 + 50 * static_cast<size_t>(t);
+    const Eigen::Vector3d a = mesh.vertices.col(mesh.triangles(0, t));
+    const Eigen::Vector3d b = mesh.vertices.col(mesh.triangles(1, t));
+    const Eigen::Vector3d c = mesh.vertices.col(mesh.triangles(2, t));
+    Eigen::Vector3d normal = (b - a).cross(c - a);
+    if (normal.norm() > 0.0) normal.normalize();
+    for (int i = 0; i < 3; ++i) put_float(at + 4 * i, normal[i]);
+    for (int i = 0; i < 3; ++i) put_float(at + 12 + 4 * i, a[i]);
+    for (int i = 0; i < 3; ++i) put_float(at + 24 + 4 * i, b[i]);
+    for (int i = 0; i < 3; ++i) put_float(at + 36 + 4 * i, c[i]);
+  }
+  return bytes;
+}
+
+std::string Rgba(const Eigen::Vector4d& rgba) {
+  return sim::MjcfNumbers({rgba[0], rgba[1], rgba[2], rgba[3]});
+}
+
+std::string Rgb(const Eigen::Vector3d& rgb) { return Vec(rgb); }
+// The tight pixel box of a mask (cv::boundingRect: width counts the pixels), shifted by
+// `offset`, or BOP's [-1, -1, -1, -1] for an empty mask.
+io::BopBoxPx MaskBox(const cv::Mat& mask, const cv::Point& offset) {
+  const cv::Rect box = cv::boundingRect(mask);
+  if (box.empty()) return io::BopBoxPx{};
+  return io::BopBoxPx{box.x + offset.x, box.y + offset.y, box.width, box.height};
+}
+
+}  // namespace
+// ---------------------------------------------------------------------------------------------
+// The scene
+
+namespace internal {
+
+struct SimCaptureSceneState {
+  BoardConfig board;
+  SimObject object;
+  SimCaptureConfig config;
+  camera::Intrinsics intrinsics;
+  // The silhouette view: the image grown by margin_px on each side.
+  camera::Intrinsics wide_intrinsics;
+  cv::Point margin_px;
+  SimSessionAppearance appearance;
+  PathParameters path;
+  geometry::Box3 bounds_O;
+  geometry::RigidTransform X_BO;
+  // Board body P: at the board centre on its printed surface, z up, turning with the table.
+  geometry::RigidTransform X_PB;
+  double surface_z_m = 0.0;
+  double marker_half_cell_m = 0.0;
+  std::map<int, std::array<Eigen::Vector3d, 4>> marker_corners_B;
+  std::string mjcf;
+  std::optional<sim::World> world;
+  // The wide silhouette pass gets its own renderer (made when first needed, no multisampling),
+  // so that the multisampled offscreen buffer stays the image's size: a Renderer's buffer
+  // only grows, and every later frame would pay for clearing the larger one.
+  std::optional<sim::Renderer> renderer;
+  std::optional<sim::Renderer> wide_renderer;
+  int board_plane_geom = -1;
+  std::vector<int> object_geoms;  // sorted
+
+  geometry::RigidTransform X_WP(double angle_rad) const {
+    return RotationZ(angle_rad, Eigen::Vector3d(0.0, 0.0, surface_z_m));
+  }
+  bool IsObjectGeom(int geom) const {
+    return std::binary_search(object_geoms.begin(), object_geoms.end(), geom);
+  }
+};
+
+}  // namespace internal
+
+namespace {
+
+std::string BuildMjcf(const internal::SimCaptureSceneState& s, const Eigen::Vector2d& plane_half) {
+  const SimSessionAppearance& look = s.appearance;
+  // A camera's automatic white balance removes most of a light's tint.
+  const Eigen::Vector3d tint = ColourOfTemperature(look.light_temperature_k);
+  const Eigen::Vector3d balanced =
+      kWhiteBalanceKeptTint * tint + (1.0 - kWhiteBalanceKeptTint) * Eigen::Vector3d::Ones();
+  const Eigen::Vector3d light_rgb = balanced / balanced.maxCoeff();
+  const Eigen::Vector3d key = look.light_intensity * light_rgb;
+  const Eigen::Vector3d fill = kFillLightRatio * key;
+  const bool turntable = s.config.mode == SimCaptureMode::kTurntable;
+  const Eigen::Vector3d board_centre(0.0, 0.0, s.surface_z_m);
+
+  std::ostringstream xml;
+  xml << "<mujoco model=\"graspose_sim_capture\">\n"
+      << "  <compiler angle=\"radian\"/>\n"
+      // Only the extent matters here: directional shadows cover +-extent around the light.
+      << "  <statistic extent=\"0.5\" center=\"" << Vec(board_centre) << "\"/>\n"
+      << "  <visual>\n"
+      << "    <headlight active=\"1\" ambient=\"" << Rgb(Eigen::Vector3d::Constant(look.ambient))
+      << "\" diffuse=\"0.05 0.05 0.05\" specular=\"0 0 0\"/>\n"
+      << "    <quality shadowsize=\"2048\"/>\n"
+      << "  </visual>\n"
+      << "  <default>\n"
+      << "    <geom contype=\"0\" conaffinity=\"0\"/>\n"
+      << "  </default>\n"
+      << "  <asset>\n"
+      << "    <texture name=\"sky\" type=\"skybox\" builtin=\"gradient\" rgb1=\""
+      << Rgb(look.sky_top_rgb) << "\" rgb2=\"" << Rgb(look.sky_bottom_rgb)
+      << "\" width=\"256\" height=\"256\"/>\n"
+      << "    <texture name=\"floor\" type=\"2d\" builtin=\"checker\" rgb1=\"0.42 0.42 0.40\" "
+         "rgb2=\"0.34 0.34 0.33\" width=\"256\" height=\"256\"/>\n"
+      << "    <material name=\"floor\" texture=\"floor\" texrepeat=\"12 12\" specular=\"0.1\"/>\n";
+  const Eigen::Vector3d& table = look.table_rgb;
+  if (look.table_pattern == "speckled") {
+    xml << "    <texture name=\"table\" type=\"2d\" builtin=\"flat\" rgb1=\"" << Rgb(table)
+        << "\" mark=\"random\" random=\"0.3\" markrgb=\"" << Rgb(0.75 * table)
+        << "\" width=\"512\" height=\"512\"/>\n"
+        << "    <material name=\"table\" texture=\"table\" texrepeat=\"4 3\" specular=\"0.15\"/>\n";
+  } else if (look.table_pattern == "checkered") {
+    xml << "    <texture name=\"table\" type=\"2d\" builtin=\"checker\" rgb1=\"" << Rgb(table)
+        << "\" rgb2=\"" << Rgb(0.7 * table) << "\" width=\"64\" height=\"64\"/>\n"
+        << "    <material name=\"table\" texture=\"table\" texrepeat=\"16 10\" "
+           "specular=\"0.15\"/>\n";
+  } else {
+    xml << "    <material name=\"table\" rgba=\"" << Rgb(table) << " 1\" specular=\"0.15\"/>\n";
+  }
+  xml << "    <texture name=\"board\" type=\"2d\" file=\"" << kBoardTextureFile << "\"/>\n"
+      << "    <material name=\"board\" texture=\"board\" texrepeat=\"1 1\" specular=\""
+      << sim::MjcfNumbers({s.config.board_specular}) << "\" shininess=\"0.2\"/>\n"
+      << "    <material name=\"foam\" rgba=\"0.95 0.95 0.94 1\" specular=\"0.02\"/>\n";
+  if (s.object.mesh) xml << "    <mesh name=\"object_mesh\" file=\"" << kMeshFile << "\"/>\n";
+  xml << "  </asset>\n"
+      << "  <worldbody>\n";
+  // Directional lights: the position only centres the shadow map.
+  xml << "    <light name=\"key\" directional=\"true\" pos=\""
+      << Vec(board_centre - 2.0 * look.key_light_direction_W) << "\" dir=\""
+      << Vec(look.key_light_direction_W) << "\" diffuse=\"" << Rgb(key) << "\" specular=\""
+      << Rgb(0.3 * key) << "\" castshadow=\"" << (s.config.shadows ? "true" : "false") << "\"/>\n"
+      << "    <light name=\"fill\" directional=\"true\" pos=\""
+      << Vec(board_centre - 2.0 * look.fill_light_direction_W) << "\" dir=\""
+      << Vec(look.fill_light_direction_W) << "\" diffuse=\"" << Rgb(fill)
+      << "\" specular=\"0 0 0\" castshadow=\"false\"/>\n"
+      << "    <geom name=\"floor\" type=\"plane\" size=\"6 6 0.1\" material=\"floor\"/>\n"
+      << "    <body name=\"table\">\n"
+      << "      <geom name=\"table_top\" type=\"box\" material=\"table\" pos=\""
+      << sim::MjcfNumbers({0.0, 0.0, kSimTableTopZ_m - kTableHalfThickness_m}) << "\" size=\""
+      << sim::MjcfNumbers({kTableHalfX_m, kTableHalfY_m, kTableHalfThickness_m}) << "\"/>\n";
+  const double leg_half_length = 0.5 * (kSimTableTopZ_m - 2.0 * kTableHalfThickness_m);
+  int leg = 0;
+  for (double sx : {-1.0, 1.0}) {
+    for (double sy : {-1.0, 1.0}) {
+      xml << "      <geom name=\"table_leg_" << leg++
+          << "\" type=\"cylinder\" rgba=\"0.3 0.3 0.3 1\" pos=\""
+          << sim::MjcfNumbers(
+                 {sx * (kTableHalfX_m - 0.06), sy * (kTableHalfY_m - 0.06), leg_half_length})
+          << "\" size=\"" << sim::MjcfNumbers({0.025, leg_half_length}) << "\"/>\n";
+    }
+  }
+  xml << "    </body>\n";
+
+  // The board body: turntable plate (turntable mode), foam board, printed plane, object.
+  xml << "    <body name=\"" << kBoardBody << "\" mocap=\"true\" "
+      << sim::MjcfPoseAttributes(s.X_WP(0.0)) << ">\n";
+  if (turntable) {
+    const double radius = 0.4 * 2.0 * plane_half.norm();
+    xml << "      <geom name=\"turntable\" type=\"cylinder\" rgba=\"0.25 0.25 0.27 1\" pos=\""
+        << sim::MjcfNumbers({0.0, 0.0, -kSimBoardThickness_m - 0.5 * kSimTurntableHeight_m})
+        << "\" size=\"" << sim::MjcfNumbers({radius, 0.5 * kSimTurntableHeight_m}) << "\"/>\n";
+  }
+  const double foam_half = 0.5 * (kSimBoardThickness_m - kPrintGap_m);
+  xml << "      <geom name=\"board_foam\" type=\"box\" material=\"foam\" pos=\""
+      << sim::MjcfNumbers({0.0, 0.0, -kPrintGap_m - foam_half}) << "\" size=\""
+      << sim::MjcfNumbers({plane_half.x(), plane_half.y(), foam_half}) << "\"/>\n"
+      << "      <geom name=\"" << kBoardPlaneGeom << "\" type=\"plane\" material=\"board\" size=\""
+      << sim::MjcfNumbers({plane_half.x(), plane_half.y(), 0.01}) << "\"/>\n";
+  const geometry::RigidTransform X_PO = s.X_PB * s.X_BO;
+  if (s.object.mesh) {
+    xml << "      <geom name=\"object_0\" type=\"mesh\" mesh=\"object_mesh\" group=\""
+        << kObjectGeomGroup << "\" rgba=\"" << Rgba(s.object.mesh_rgba) << "\" "
+        << sim::MjcfPoseAttributes(X_PO) << "/>\n";
+  } else {
+    for (size_t i = 0; i < s.object.geoms.size(); ++i) {
+      const SimGeom& geom = s.object.geoms[i];
+      xml << "      <geom name=\"object_" << i << "\" type=\"" << SimGeomShapeName(geom.shape)
+          << "\" group=\"" << kObjectGeomGroup << "\" size=\"" << Vec(geom.size_m) << "\" rgba=\""
+          << Rgba(geom.rgba) << "\" " << sim::MjcfPoseAttributes(X_PO * geom.X_OG) << "/>\n";
+    }
+  }
+  xml << "    </body>\n"
+      << "  </worldbody>\n"
+      << "</mujoco>\n";
+  return xml.str();
+}
+
+}  // namespace
+
+SimCaptureScene::SimCaptureScene(const BoardConfig& board, const SimObject& object,
+                                 const SimCaptureConfig& config)
+    : state_(std::make_unique<internal::SimCaptureSceneState>()) {
+  board.ValidateOrThrow();
+  object.config.ValidateOrThrow();
+  config.ValidateOrThrow();
+  internal::SimCaptureSceneState& s = *state_;
+  s.board = board;
+  s.object = object;
+  s.config = config;
+  s.bounds_O = SimObjectBounds(object);
+
+  // The camera must stay clear of the object's bounding sphere, even when shaken.
+  const double radius = 0.5 * s.bounds_O.Diameter();
+  const double closest_allowed =
+      radius + kCameraClearance_m + std::sqrt(3.0) * config.shake_position_mm * 1e-3;
+  GRASPOSE_CHECK_ARG(config.distance_range_m[0] >= closest_allowed,
+                     "SimCaptureConfig: distance_range_m[0] ("
+                         << config.distance_range_m[0] << " m) must be at least " << closest_allowed
+                         << " m for object " << core::Quote(object.config.name)
+                         << " (bounding sphere radius " << radius << " m + " << kCameraClearance_m
+                         << " m clearance + hand shake)");
+
+  s.intrinsics = sim::IntrinsicsFromFovY(config.fov_y_deg, config.width_px, config.height_px);
+  s.margin_px = cv::Point(config.width_px / 2, config.height_px / 2);
+  s.wide_intrinsics = s.intrinsics;
+  s.wide_intrinsics.width_px += 2 * s.margin_px.x;
+  s.wide_intrinsics.height_px += 2 * s.margin_px.y;
+  s.wide_intrinsics.cx += s.margin_px.x;
+  s.wide_intrinsics.cy += s.margin_px.y;
+
+  const core::Rng rng(static_cast<uint64_t>(config.seed));
+  s.appearance = DrawAppearance(config, rng.Fork(kAppearanceStream));
+  s.path = DrawPath(config, rng.Fork(kPathStream));
+
+  // Board geometry and texture.
+  const Eigen::Vector2d size = BoardSize(board);
+  const BoardDictionaryInfo dictionary = LoadBoardDictionaryInfo(board);
+  s.marker_half_cell_m = 0.5 * board.marker_length_m / (dictionary.marker_bits + 2);
+  s.marker_corners_B = BoardMarkerCorners(board);
+  s.X_BO = BoardToObject(board);
+  const Eigen::Matrix3d flip = Eigen::Vector3d(1.0, -1.0, -1.0).asDiagonal();
+  s.X_PB = geometry::RigidTransform(flip, Eigen::Vector3d(-0.5 * size.x(), 0.5 * size.y(), 0.0));
+  s.surface_z_m = kSimTableTopZ_m + kSimBoardThickness_m +
+                  (config.mode == SimCaptureMode::kTurntable ? kSimTurntableHeight_m : 0.0);
+  const Eigen::Vector2d textured = size + Eigen::Vector2d::Constant(2.0 * config.board_margin_m);
+  const double longest_px = textured.maxCoeff() * config.board_texture_px_per_m;
+  GRASPOSE_CHECK_ARG(longest_px <= kMaxTextureSide,
+                     "SimCaptureConfig: board_texture_px_per_m ("
+                         << config.board_texture_px_per_m << ") makes a board texture of "
+                         << std::lround(longest_px) << " px on its longer side for a board of "
+                         << textured.x() << " x " << textured.y() << " m with margins; at most "
+                         << kMaxTextureSide << " px are allowed: lower board_texture_px_per_m");
+  const cv::Mat texture = BoardTexture(board, config.board_texture_px_per_m, config.board_margin_m);
+
+  // The object must rest on the board, not sink into it.
+  GRASPOSE_CHECK_ARG(s.bounds_O.min_O.z() >= -1e-3,
+                     "object " << core::Quote(object.config.name)
+                               << " reaches z = " << s.bounds_O.min_O.z() << " m below the board");
+
+  s.mjcf = BuildMjcf(s, 0.5 * textured);
+  sim::WorldOptions options;
+  options.source_name = "sim_capture_" + object.config.name + ".xml";
+  options.images[kBoardTextureFile] = texture;
+  if (object.mesh) options.files[kMeshFile] = EncodeBinaryStl(*object.mesh);
+  s.world.emplace(sim::World::FromXmlString(s.mjcf, options));
+  sim::RendererConfig renderer_config;
+  renderer_config.multisamples = config.multisamples;
+  s.renderer.emplace(renderer_config);
+  s.board_plane_geom = s.world->GeomId(kBoardPlaneGeom);
+  const size_t object_geom_count = object.mesh ? 1 : object.geoms.size();
+  for (size_t i = 0; i < object_geom_count; ++i) {
+    s.object_geoms.push_back(s.world->GeomId("object_" + std::to_string(i)));
+  }
+  std::sort(s.object_geoms.begin(), s.object_geoms.end());
+}
+
+SimCaptureScene::SimCaptureScene(SimCaptureScene&& other) noexcept = default;
+SimCaptureScene& SimCaptureScene::operator=(SimCaptureScene&& other) noexcept = default;
+SimCaptureScene::~SimCaptureScene() = default;
+
+const camera::Intrinsics& SimCaptureScene::intrinsics() const { return state_->intrinsics; }
+const SimSessionAppearance& SimCaptureScene::appearance() const { return state_->appearance; }
+const BoardConfig& SimCaptureScene::board() const { return state_->board; }
+const SimObject& SimCaptureScene::object() const { return state_->object; }
+const SimCaptureConfig& SimCaptureScene::config() const { return state_->config; }
+const std::string& SimCaptureScene::mjcf() const { return state_->mjcf; }
+int64_t SimCaptureScene::warning_count() const { return state_->world->warning_count(); }
+
+geometry::RigidTransform SimCaptureScene::X_WB(double turntable_angle_rad) const {
+  return state_->X_WP(turntable_angle_rad) * state_->X_PB;
+}
+
+geometry::RigidTransform SimCaptureScene::X_WO(double turntable_angle_rad) const {
+  return X_WB(turntable_angle_rad) * state_->X_BO;
+}
+
+Eigen::Vector3d SimCaptureScene::ObjectCentreInWorld(double turntable_angle_rad) const {
+  return X_WO(turntable_angle_rad) * state_->bounds_O.Centre();
+}
+
+SimFramePose SimCaptureScene::FramePose(int frame) const {
+  const internal::SimCaptureSceneState& s = *state_;
+  const SimCaptureConfig& c = s.config;
+  GRASPOSE_CHECK_ARG(frame >= 0 && frame < c.frames,
+                     "FramePose: frame (" << frame << ") must lie in [0, " << c.frames << ")");
+  const PathParameters& path = s.path;
+  SimFramePose pose;
+  pose.frame = frame;
+  pose.time_s = frame / c.fps;
+  const double t = pose.time_s;
+  const double session = static_cast<double>(frame) / c.frames;
+
+  double azimuth = path.azimuth_start_rad;
+  if (c.mode == SimCaptureMode::kHandheld) {
+    azimuth += 2.0 * kPi * c.loops * session + kAzimuthVariation_rad * path.azimuth(session);
+  } else {
+    azimuth += 0.5 * c.turntable_azimuth_range_deg * kDegToRad * path.azimuth(session);
+    pose.turntable_angle_rad = path.turntable_start_rad + 2.0 * kPi * c.loops * session;
+  }
+  const double elevation =
+      Lerp(c.elevation_range_deg, 0.5 + 0.5 * path.elevation(session)) * kDegToRad;
+  const double distance = Lerp(c.distance_range_m, 0.5 + 0.5 * path.distance(session));
+
+  const Eigen::Vector3d centre = ObjectCentreInWorld(pose.turntable_angle_rad);
+  const Eigen::Vector3d direction(std::cos(elevation) * std::cos(azimuth),
+                                  std::cos(elevation) * std::sin(azimuth), std::sin(elevation));
+  const double shake_m = c.shake_position_mm * 1e-3;
+  Eigen::Vector3d p_WC =
+      centre + distance * direction +
+      shake_m * Eigen::Vector3d(path.shake_position[0](t), path.shake_position[1](t),
+                                path.shake_position[2](t));
+  p_WC.z() = std::max(p_WC.z(), kSimTableTopZ_m + kMinCameraHeightAboveTable_m);
+
+  Eigen::Vector3d target =
+      centre + c.target_wander_m *
+                   Eigen::Vector3d(path.wander[0](t), path.wander[1](t), 0.5 * path.wander[2](t));
+  for (const Glance& glance : path.glances) {
+    target += Bump((t - glance.centre_s) / kGlanceDuration_s) * glance.offset_W;
+  }
+  // Look with the world's z up in the image; straight down, the horizontal direction of the
+  // orbit serves as "up" instead.
+  const Eigen::Vector3d forward = (target - p_WC).normalized();
+  const Eigen::Vector3d up = forward.cross(Eigen::Vector3d::UnitZ()).norm() > 1e-3
+                                 ? Eigen::Vector3d::UnitZ()
+                                 : Eigen::Vector3d(-direction.x(), -direction.y(), 0.0);
+  const geometry::RigidTransform X_WLook = sim::LookAt(p_WC, target, up);
+  const double shake_rad = c.shake_rotation_deg * kDegToRad;
+  const Eigen::Vector3d shake_rvec(
+      shake_rad * path.shake_rotation[0](t), shake_rad * path.shake_rotation[1](t),
+      shake_rad * path.shake_rotation[2](t) + c.roll_deg * kDegToRad * path.roll(t));
+  const geometry::RigidTransform X_LookC =
+      geometry::RigidTransform::FromRvecTvec(shake_rvec, Eigen::Vector3d::Zero());
+  pose.X_WC = X_WLook * X_LookC;
+  return pose;
+}
+
+std::vector<int> SimCaptureScene::VisibleMarkers(const geometry::RigidTransform& X_WC,
+                                                 double turntable_angle_rad,
+                                                 const cv::Mat& geom_id) const {
+  const internal::SimCaptureSceneState& s = *state_;
+  GRASPOSE_CHECK_ARG(geom_id.type() == CV_32SC1 && geom_id.cols == s.intrinsics.width_px &&
+                         geom_id.rows == s.intrinsics.height_px,
+                     "VisibleMarkers: geom_id must be CV_32SC1 of " << s.intrinsics.width_px << "x"
+                                                                    << s.intrinsics.height_px);
+  const camera::PinholeCamera camera(s.intrinsics);
+  const geometry::RigidTransform X_CB = X_WC.inverse() * X_WB(turntable_angle_rad);
+  std::vector<int> visible;
+  for (const auto& [id, corners] : s.marker_corners_B) {
+    const Eigen::Vector3d centre = 0.25 * (corners[0] + corners[1] + corners[2] + corners[3]);
+    bool all_seen = true;
+    for (const Eigen::Vector3d& corner : corners) {
+      const Eigen::Vector3d inward(centre.x() > corner.x() ? 1.0 : -1.0,
+                                   centre.y() > corner.y() ? 1.0 : -1.0, 0.0);
+      const Eigen::Vector3d p_C = X_CB * corner;
+      const Eigen::Vector3d q_C = X_CB * (corner + s.marker_half_cell_m * inward);
+      if (p_C.z() <= kNear_m || q_C.z() <= kNear_m) {
+        all_seen = false;
+        break;
+      }
+      const std::optional<Eigen::Vector2d> p = camera.Project(p_C);
+      const std::optional<Eigen::Vector2d> q = camera.Project(q_C);
+      if (!p || !q || !camera.Contains(*p) || !camera.Contains(*q)) {
+        all_seen = false;
+        break;
+      }
+      const int col = std::clamp(static_cast<int>(std::lround(q->x())), 0, geom_id.cols - 1);
+      const int row = std::clamp(static_cast<int>(std::lround(q->y())), 0, geom_id.rows - 1);
+      if (geom_id.at<int>(row, col) != s.board_plane_geom) {
+        all_seen = false;
+        break;
+      }
+    }
+    if (all_seen) visible.push_back(id);
+  }
+  return visible;
+}
+
+SimFrame SimCaptureScene::Render(const SimFramePose& pose) {
+  internal::SimCaptureSceneState& s = *state_;
+  GRASPOSE_CHECK_ARG(std::isfinite(pose.turntable_angle_rad), "Render: turntable_angle_rad ("
+                                                                  << pose.turntable_angle_rad
+                                                                  << ") must be finite");
+  s.world->SetBodyPose(kBoardBody, s.X_WP(pose.turntable_angle_rad));
+
+  // The object alone: its whole silhouette. When the projection of its box leaves the image
+  // (or reaches behind the camera), the silhouette may be truncated: render it over the wide
+  // view then, so that bbox_obj includes what lies outside.
+  const geometry::RigidTransform X_CO = pose.X_WC.inverse() * X_WO(pose.turntable_angle_rad);
+  const camera::PinholeCamera camera(s.intrinsics);
+  const Eigen::Matrix<double, 3, 8> corners_C = X_CO.TransformPoints(s.bounds_O.Corners());
+  bool inside_image = true;
+  for (int i = 0; i < 8 && inside_image; ++i) {
+    const std::optional<Eigen::Vector2d> pixel = camera.Project(corners_C.col(i));
+    inside_image = corners_C(2, i) > kNear_m && pixel && camera.Contains(*pixel);
+  }
+  const bool wide = !inside_image;
+  sim::RenderOptions alone;
+  alone.rgb = false;
+  alone.depth = false;
+  alone.segmentation = true;
+  alone.geom_groups = {false, false, false, false, false, false};
+  alone.geom_groups[kObjectGeomGroup] = true;
+  const sim::CameraView silhouette_view{
+      camera::PinholeCamera(wide ? s.wide_intrinsics : s.intrinsics), pose.X_WC, kNear_m, kFar_m};
+  if (wide && !s.wide_renderer) {
+    sim::RendererConfig wide_config;
+    wide_config.multisamples = 0;
+    s.wide_renderer.emplace(wide_config);
+  }
+  const sim::RenderResult silhouette =
+      (wide ? *s.wide_renderer : *s.renderer).Render(*s.world, silhouette_view, alone);
+  const cv::Point margin = wide ? s.margin_px : cv::Point(0, 0);
+
+  sim::CameraView view{camera::PinholeCamera(s.intrinsics), pose.X_WC, kNear_m, kFar_m};
+  sim::RenderOptions full;
+  full.rgb = true;
+  full.depth = false;
+  full.segmentation = true;
+  full.geom_groups = {true, true, true, true, false, false};
+  const sim::RenderResult image = s.renderer->Render(*s.world, view, full);
+
+  SimFrame frame;
+  frame.pose = pose;
+  const cv::Mat silhouette_mask = silhouette.geom_id >= 0;
+  frame.mask =
+      silhouette_mask(cv::Rect(margin.x, margin.y, s.intrinsics.width_px, s.intrinsics.height_px))
+          .clone();
+  cv::Mat visible(image.geom_id.size(), CV_8UC1);
+  for (int row = 0; row < visible.rows; ++row) {
+    const int* ids = image.geom_id.ptr<int>(row);
+    unsigned char* out = visible.ptr<unsigned char>(row);
+    for (int col = 0; col < visible.cols; ++col) out[col] = s.IsObjectGeom(ids[col]) ? 255 : 0;
+  }
+  // Both passes rasterise the same triangles, so they agree up to rounding at edges; the
+  // visible part is kept inside the silhouette by definition.
+  cv::bitwise_and(visible, frame.mask, frame.mask_visib);
+
+  io::BopGtInfo& info = frame.gt_info;
+  info.bbox_obj = MaskBox(silhouette_mask, -margin);
+  info.bbox_visib = MaskBox(frame.mask_visib, cv::Point(0, 0));
+  info.px_count_all = cv::countNonZero(frame.mask);
+  // A simulated camera measures depth on every pixel of the object.
+  info.px_count_valid = info.px_count_all;
+  info.px_count_visib = cv::countNonZero(frame.mask_visib);
+  info.visib_fract =
+      info.px_count_all > 0 ? static_cast<double>(info.px_count_visib) / info.px_count_all : 0.0;
+
+  frame.X_CW = pose.X_WC.inverse();
+  frame.X_CO = X_CO;
+  frame.X_CB = frame.X_CO * s.X_BO.inverse();
+  frame.visible_marker_ids = VisibleMarkers(pose.X_WC, pose.turntable_angle_rad, image.geom_id);
+
+  frame.rgb = image.rgb;
+  if (s.config.noise_stddev > 0.0) {
+    core::Rng noise_rng = core::Rng(static_cast<uint64_t>(s.config.seed))
+                              .Fork(kNoiseStream)
+                              .Fork(static_cast<uint64_t>(pose.frame + 1));
+    cv::RNG cv_rng(noise_rng.engine()());
+    cv::Mat noisy;
+    frame.rgb.convertTo(noisy, CV_32FC3);
+    cv::Mat noise(noisy.size(), CV_32FC3);
+    cv_rng.fill(noise, cv::RNG::NORMAL, 0.0, s.config.noise_stddev);
+    noisy += noise;
+    noisy.convertTo(frame.rgb, CV_8UC3);
+  }
+  return frame;
+}
+
+}  // namespace graspose::rigid

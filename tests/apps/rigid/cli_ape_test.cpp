@@ -1,0 +1,220 @@
+// train, predict and eval through the graspose executable, on the synthetic APE dataset.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "graspose/io/atomic_file.h"
+#include "graspose/io/camera_file.h"
+#include "graspose/io/json_config.h"
+#include "graspose/rigid/ape/ape_config.h"
+#include "graspose/rigid/object/object.h"
+#include "support/common/cli_run.h"
+#include "support/common/temp_dir.h"
+#include "support/rigid/ape_synthetic.h"
+
+namespace graspose {
+namespace {
+
+using ::testing::HasSubstr;
+using testing::RunCli;
+using testing::RunResult;
+
+class CliApeTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new testing::TempDir();
+    testing::WriteSyntheticApeSplit(dir_->path() / "data" / "train", 12, 3);
+    rigid::WriteObjectFile(dir_->path() / "object.json", testing::SyntheticApeObject());
+    io::WriteJsonFile(dir_->path() / "tiny.json", rigid::ToJson(testing::TinyApeTrainConfig(4)));
+    io::WriteCameraFile(dir_->path() / "camera.yml", testing::SyntheticApeCamera());
+    const RunResult run =
+        RunCli("train --input " + Path("data") + " --object " + Path("object.json") + " --config " +
+               Path("tiny.json") + " --out " + Path("model") + " --quiet --json");
+    train_exit_ = run.exit_code;
+    train_out_ = run.out + run.err;
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  static std::string Path(const std::string& name) { return (dir_->path() / name).string(); }
+  static testing::TempDir* dir_;
+  static int train_exit_;
+  static std::string train_out_;
+};
+testing::TempDir* CliApeTest::dir_ = nullptr;
+int CliApeTest::train_exit_ = -1;
+std::string CliApeTest::train_out_;
+
+TEST_F(CliApeTest, TrainWritesAModelAndReportsJson) {
+  ASSERT_EQ(train_exit_, 0) << train_out_;
+  EXPECT_THAT(train_out_, HasSubstr("\"stop_reason\": \"completed\""));
+  EXPECT_TRUE(std::filesystem::exists(Path("model") + "/model/manifest.json"));
+}
+
+TEST_F(CliApeTest, PredictOnABopSplitWritesLinesOverlaysAndResultsCsv) {
+  ASSERT_EQ(train_exit_, 0) << train_out_;
+  const RunResult run =
+      RunCli("predict --model " + Path("model") + " --input " + Path("data/train") + " --out " +
+             Path("pred") + " --overlay --min-score 0 --quiet --json");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_EQ(nlohmann::json::parse(run.out).at("frames"), 12);
+  std::ifstream lines(Path("pred") + "/predictions.jsonl");
+  int count = 0;
+  for (std::string line; std::getline(lines, line);) {
+    const nlohmann::json frame = nlohmann::json::parse(line);
+    EXPECT_TRUE(frame.contains("X_CO")) << line;
+    EXPECT_TRUE(frame.contains("grasps")) << line;
+    ++count;
+  }
+  EXPECT_EQ(count, 12);
+  const std::string csv = io::ReadFileToString(Path("pred") + "/results_ape.csv");
+  EXPECT_THAT(csv, HasSubstr("scene_id,im_id,obj_id,score,R,t,time"));
+  EXPECT_TRUE(std::filesystem::exists(Path("pred") + "/overlays/000000_000000.jpg"));
+
+  // The CSV scores with eval.
+  const RunResult eval =
+      RunCli("eval --predictions " + Path("pred") + "/results_ape.csv" + " --ground-truth " +
+             Path("data/train") + " --out " + Path("eval_csv") + " --quiet");
+  ASSERT_EQ(eval.exit_code, 0) << eval.err;
+  EXPECT_THAT(eval.out, HasSubstr("5cm/5deg"));
+}
+
+TEST_F(CliApeTest, PredictStreamsAnImageFolderWithRobotFrameGrasps) {
+  ASSERT_EQ(train_exit_, 0) << train_out_;
+  io::WriteFileAtomically(Path("X_RC.json"), R"({"R": [1,0,0, 0,1,0, 0,0,1], "t_m": [0.5, 0, 0]})");
+  const RunResult run = RunCli("predict --model " + Path("model") + " --input " +
+                               Path("data/train/000000/rgb") + " --camera " + Path("camera.yml") +
+                               " --stream --min-score 0 --robot-from-camera " + Path("X_RC.json"));
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  std::istringstream lines(run.out);
+  int count = 0;
+  for (std::string line; std::getline(lines, line);) {
+    const nlohmann::json frame = nlohmann::json::parse(line);
+    ASSERT_TRUE(frame.contains("X_RO")) << line;
+    // X_RC only translates by 0.5 m in x.
+    const double x_C = frame["X_CO"]["t_m"][0];
+    const double x_R = frame["X_RO"]["t_m"][0];
+    EXPECT_NEAR(x_R - x_C, 0.5, 1e-9);
+    ASSERT_EQ(frame["grasps"].size(), 1u);
+    EXPECT_TRUE(frame["grasps"][0].contains("pregrasp_R"));
+    ++count;
+  }
+  EXPECT_EQ(count, 12);
+}
+
+TEST_F(CliApeTest, EvalWithTheModelWritesTheTables) {
+  ASSERT_EQ(train_exit_, 0) << train_out_;
+  const RunResult run = RunCli("eval --model " + Path("model") + " --ground-truth " +
+                               Path("data/train") + " --out " + Path("eval") + " --quiet");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_THAT(run.out, HasSubstr("block"));
+  for (const char* file : {"eval.md", "eval.json", "instances.csv", "results_ape.csv"}) {
+    EXPECT_TRUE(std::filesystem::exists(Path("eval") + "/" + file)) << file;
+  }
+  EXPECT_THAT(io::ReadFileToString(Path("eval") + "/eval.md"), HasSubstr("box"));
+  // True boxes, taken as exact or refined by the model: the refined crops give other poses.
+  const std::string truth = "eval --model " + Path("model") + " --ground-truth " +
+                            Path("data/train") + " --ground-truth-boxes --quiet --out ";
+  ASSERT_EQ(RunCli(truth + Path("eval_exact")).exit_code, 0);
+  ASSERT_EQ(RunCli(truth + Path("eval_refined") + " --refine-boxes").exit_code, 0);
+  // The poses of results_ape.csv (each line without its last field, the time).
+  auto poses = [&](const std::string& dir) {
+    std::istringstream lines(io::ReadFileToString(Path(dir) + "/results_ape.csv"));
+    std::string line, out;
+    while (std::getline(lines, line)) out += line.substr(0, line.rfind(',')) + "\n";
+    return out;
+  };
+  const std::string exact = poses("eval_exact");
+  EXPECT_GT(exact.size(), 100u);
+  EXPECT_NE(poses("eval_refined"), exact);
+  // --refine-boxes needs --ground-truth-boxes.
+  const RunResult alone = RunCli("eval --model " + Path("model") + " --ground-truth " +
+                                 Path("data/train") + " --refine-boxes --out " + Path("eval_bad"));
+  EXPECT_EQ(alone.exit_code, 1);
+  EXPECT_THAT(alone.err, HasSubstr("--ground-truth-boxes"));
+  // --threads sets libtorch's threads for the evaluation.
+  const RunResult threads =
+      RunCli("eval --model " + Path("model") + " --ground-truth " + Path("data/train") + " --out " +
+             Path("eval_threads") + " --threads 3 --log-level info");
+  ASSERT_EQ(threads.exit_code, 0) << threads.err;
+  EXPECT_THAT(threads.err, HasSubstr("3 threads"));
+}
+
+TEST_F(CliApeTest, BadInputsAreOneLineUserErrors) {
+  ASSERT_EQ(train_exit_, 0) << train_out_;
+  // A folder of images needs intrinsics.
+  RunResult run = RunCli("predict --model " + Path("model") + " --input " +
+                         Path("data/train/000000/rgb") + " --out " + Path("p2"));
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_THAT(run.err, HasSubstr("--camera"));
+  // Intrinsics of another size.
+  camera::Intrinsics other = testing::SyntheticApeCamera();
+  other.width_px = 640;
+  other.height_px = 480;
+  io::WriteCameraFile(Path("other.yml"), other);
+  run = RunCli("predict --model " + Path("model") + " --input " + Path("data/train/000000/rgb") +
+               " --camera " + Path("other.yml") + " --out " + Path("p3"));
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_THAT(run.err, HasSubstr("640x480"));
+  // Not a model folder.
+  run = RunCli("predict --model " + Path("data") + " --input " + Path("data/train") + " --out " +
+               Path("p4"));
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_THAT(run.err, HasSubstr("manifest.json"));
+  // An empty dataset.
+  std::filesystem::create_directories(Path("empty"));
+  run = RunCli("train --input " + Path("empty") + " --object " + Path("object.json") + " --out " +
+               Path("m2"));
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_THAT(run.err, HasSubstr("no BOP scenes"));
+}
+
+// The main job at its smallest: every stage runs, the report has the tables, and a rerun
+// skips the finished stages.
+TEST(CliDemo, RunsEveryStageAndResumes) {
+  testing::TempDir dir;
+  const std::string args = "demo --out " + (dir / "demo").string() +
+                           " --objects drill --frames 24 --sessions 2 --test-frames 6 --steps 4 "
+                           "--quiet";
+  const RunResult run = RunCli(args);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_THAT(run.out, HasSubstr("| drill | 6 |"));
+  EXPECT_THAT(run.out, HasSubstr("Orientation error (deg)"));
+  for (const char* file :
+       {"demo_report.md", "demo_report.json", "drill/model/model/manifest.json",
+        "drill/labels/capture_summary.json", "drill/labels_2/capture_summary.json",
+        "drill/session_2/session.json", "drill/eval/eval.md", "drill/eval/results_ape.csv",
+        "drill/test_session/ground_truth/000000/scene_gt.json"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir / "demo" / file)) << file;
+  }
+  const std::string model_before =
+      io::ReadFileToString(dir / "demo" / "drill" / "model" / "train_summary.json");
+  const RunResult again = RunCli(args + " --json");
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_EQ(io::ReadFileToString(dir / "demo" / "drill" / "model" / "train_summary.json"),
+            model_before)
+      << "the finished training was run again";
+  EXPECT_EQ(nlohmann::json::parse(again.out).at("drill").at("evaluated_instances"), 6);
+  // A finished model is reused when --steps changes, and the report names its own steps.
+  std::string nine_steps = args;
+  nine_steps.replace(nine_steps.find("--steps 4"), 9, "--steps 9");
+  const RunResult other_steps = RunCli(nine_steps);
+  ASSERT_EQ(other_steps.exit_code, 0) << other_steps.err;
+  EXPECT_THAT(other_steps.out, HasSubstr(", 4 training steps"));
+  // A typo in an object name is a one-line user error.
+  const RunResult typo = RunCli("demo --out " + (dir / "typo").string() + " --objects dril");
+  EXPECT_EQ(typo.exit_code, 1);
+  EXPECT_THAT(typo.err, HasSubstr("dril"));
+  // Too few frames for the sessions.
+  const RunResult few =
+      RunCli("demo --out " + (dir / "few").string() + " --frames 5 --sessions 3 --quiet");
+  EXPECT_EQ(few.exit_code, 1);
+  EXPECT_THAT(few.err, HasSubstr("--frames 5 gives 1 frames to each of 3 sessions"));
+}
+
+}  // namespace
+}  // namespace graspose
