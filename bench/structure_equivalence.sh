@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # Runs a fixed simulated session through sim-capture, capture, eval-labels, augment and a short
-# train with fixed seeds and thread counts, and prints one checksum line per output file, so
+# train with fixed seeds and thread counts (and a short turntable session), and prints one checksum line per output file, so
 # that two builds (before and after a refactoring) can be compared with `diff`:
 #
 #   bench/structure_equivalence.sh build/apps/graspose/graspose /tmp/eq_new > new.txt
 #   diff old.txt new.txt          # empty: the same outputs
 #
 # Timing fields (time_*_s, elapsed_s, steps_per_s, frames_per_s, versions) are removed from
-# JSON files before hashing (and created_utc); every other byte counts, but for Adam's state. See docs/BENCHMARKS.md ("Structure").
+# JSON files before hashing (and created_utc); every other byte counts, but for Adam's state.
+# See docs/BENCHMARKS.md ("Structure").
 set -euo pipefail
 graspose="$(realpath "$1")"
 out="${2:-/tmp/graspose_equivalence}"
@@ -20,6 +21,8 @@ q=(--quiet)
   --object sim/object.json --out labels --threads 2 "${q[@]}" > /dev/null
 "$graspose" eval-labels --labels labels --ground-truth sim --out eval "${q[@]}" > /dev/null
 "$graspose" augment --input labels/train --out augmented/train --variants 2 --seed 5 --threads 2 "${q[@]}" > /dev/null
+"$graspose" sim-capture --object pliers --mode turntable --frames 6 --width 160 --height 120 \
+  --seed 9 --out turntable "${q[@]}" > /dev/null
 "$graspose" train --input labels --object sim/object.json --out model --steps 30 --batch-size 8 \
   --seed 7 --threads 1 "${q[@]}" > /dev/null
 # Strip what depends on the clock or the build, then hash everything.

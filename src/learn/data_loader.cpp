@@ -4,6 +4,7 @@
 #include <mutex>
 #include <thread>
 
+#include "graspose/io/config_archive.h"
 #include "graspose/io/json_config.h"
 
 namespace graspose::learn {
@@ -24,29 +25,20 @@ void DataLoaderConfig::ValidateOrThrow() const {
       "DataLoaderConfig: prefetch_batches (" << prefetch_batches << ") must be in [1, 1024]");
 }
 
-nlohmann::json ToJson(const DataLoaderConfig& config) {
-  return {{"batch_size", config.batch_size},
-          {"num_workers", config.num_workers},
-          {"prefetch_batches", config.prefetch_batches},
-          {"shuffle", config.shuffle},
-          {"drop_last", config.drop_last}};
+template <typename Archive>
+void Serialize(Archive& a, DataLoaderConfig& c) {
+  a.Field("batch_size", c.batch_size);
+  a.Field("num_workers", c.num_workers);
+  a.Field("prefetch_batches", c.prefetch_batches);
+  a.Field("shuffle", c.shuffle);
+  a.Field("drop_last", c.drop_last);
 }
+GRASPOSE_INSTANTIATE_SERIALIZE(DataLoaderConfig);
+
+nlohmann::json ToJson(const DataLoaderConfig& config) { return io::WriteConfig(config); }
 
 DataLoaderConfig DataLoaderConfigFromJson(const nlohmann::json& json, const std::string& source) {
-  io::JsonFields fields(json, source);
-  DataLoaderConfig config;
-  fields.ReadIfPresent("batch_size", &config.batch_size);
-  fields.ReadIfPresent("num_workers", &config.num_workers);
-  fields.ReadIfPresent("prefetch_batches", &config.prefetch_batches);
-  fields.ReadIfPresent("shuffle", &config.shuffle);
-  fields.ReadIfPresent("drop_last", &config.drop_last);
-  fields.RejectUnknownKeys();
-  try {
-    config.ValidateOrThrow();
-  } catch (const std::invalid_argument& error) {
-    GRASPOSE_THROW_ARG(source << ": " << error.what());
-  }
-  return config;
+  return io::ReadConfig<DataLoaderConfig>(json, source);
 }
 
 std::vector<int64_t> EpochOrder(int64_t dataset_size, uint64_t seed, int64_t epoch, bool shuffle) {

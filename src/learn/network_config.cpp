@@ -3,6 +3,7 @@
 #include <stdexcept>
 
 #include "graspose/core/error.h"
+#include "graspose/io/config_archive.h"
 #include "graspose/io/json_config.h"
 
 namespace graspose::learn {
@@ -35,25 +36,20 @@ int64_t ResNetFeatureSize(const ResNetConfig& config) {
   return 8 * static_cast<int64_t>(config.base_width) * expansion;
 }
 
-nlohmann::json ToJson(const ResNetConfig& config) {
-  return {{"depth", config.depth},
-          {"input_channels", config.input_channels},
-          {"base_width", config.base_width},
-          {"num_outputs", config.num_outputs},
-          {"zero_init_residual", config.zero_init_residual}};
+template <typename Archive>
+void Serialize(Archive& a, ResNetConfig& c) {
+  a.Field("depth", c.depth);
+  a.Field("input_channels", c.input_channels);
+  a.Field("base_width", c.base_width);
+  a.Field("num_outputs", c.num_outputs);
+  a.Field("zero_init_residual", c.zero_init_residual);
 }
+GRASPOSE_INSTANTIATE_SERIALIZE(ResNetConfig);
+
+nlohmann::json ToJson(const ResNetConfig& config) { return io::WriteConfig(config); }
 
 ResNetConfig ResNetConfigFromJson(const nlohmann::json& json, const std::string& source) {
-  io::JsonFields fields(json, source);
-  ResNetConfig config;
-  fields.ReadIfPresent("depth", &config.depth);
-  fields.ReadIfPresent("input_channels", &config.input_channels);
-  fields.ReadIfPresent("base_width", &config.base_width);
-  fields.ReadIfPresent("num_outputs", &config.num_outputs);
-  fields.ReadIfPresent("zero_init_residual", &config.zero_init_residual);
-  fields.RejectUnknownKeys();
-  io::ValidateConfigFrom(config, source);
-  return config;
+  return io::ReadConfig<ResNetConfig>(json, source);
 }
 
 void HourglassConfig::ValidateOrThrow() const {
@@ -69,27 +65,21 @@ void HourglassConfig::ValidateOrThrow() const {
              num_heatmaps, "in [1, 256]");
 }
 
-nlohmann::json ToJson(const HourglassConfig& config) {
-  return {{"input_channels", config.input_channels},
-          {"stacks", config.stacks},
-          {"depth", config.depth},
-          {"channels", config.channels},
-          {"residuals_per_level", config.residuals_per_level},
-          {"num_heatmaps", config.num_heatmaps}};
+template <typename Archive>
+void Serialize(Archive& a, HourglassConfig& c) {
+  a.Field("input_channels", c.input_channels);
+  a.Field("stacks", c.stacks);
+  a.Field("depth", c.depth);
+  a.Field("channels", c.channels);
+  a.Field("residuals_per_level", c.residuals_per_level);
+  a.Field("num_heatmaps", c.num_heatmaps);
 }
+GRASPOSE_INSTANTIATE_SERIALIZE(HourglassConfig);
+
+nlohmann::json ToJson(const HourglassConfig& config) { return io::WriteConfig(config); }
 
 HourglassConfig HourglassConfigFromJson(const nlohmann::json& json, const std::string& source) {
-  io::JsonFields fields(json, source);
-  HourglassConfig config;
-  fields.ReadIfPresent("input_channels", &config.input_channels);
-  fields.ReadIfPresent("stacks", &config.stacks);
-  fields.ReadIfPresent("depth", &config.depth);
-  fields.ReadIfPresent("channels", &config.channels);
-  fields.ReadIfPresent("residuals_per_level", &config.residuals_per_level);
-  fields.ReadIfPresent("num_heatmaps", &config.num_heatmaps);
-  fields.RejectUnknownKeys();
-  io::ValidateConfigFrom(config, source);
-  return config;
+  return io::ReadConfig<HourglassConfig>(json, source);
 }
 
 }  // namespace graspose::learn

@@ -14,6 +14,7 @@
 
 #include "graspose/core/error.h"
 #include "graspose/core/log.h"
+#include "graspose/io/config_archive.h"
 #include "graspose/io/json_config.h"
 
 namespace graspose::learn {
@@ -80,32 +81,20 @@ void TorchConfig::ValidateOrThrow() const {
                      "TorchConfig: seed (" << seed << ") must be below 2^63");
 }
 
-nlohmann::json ToJson(const TorchConfig& config) {
-  return {{"threads", config.threads},
-          {"interop_threads", config.interop_threads},
-          {"device", config.device},
-          {"seed", config.seed},
-          {"deterministic", config.deterministic}};
+template <typename Archive>
+void Serialize(Archive& a, TorchConfig& c) {
+  a.Field("threads", c.threads);
+  a.Field("interop_threads", c.interop_threads);
+  a.Field("device", c.device);
+  a.Field("seed", c.seed);
+  a.Field("deterministic", c.deterministic);
 }
+GRASPOSE_INSTANTIATE_SERIALIZE(TorchConfig);
+
+nlohmann::json ToJson(const TorchConfig& config) { return io::WriteConfig(config); }
 
 TorchConfig TorchConfigFromJson(const nlohmann::json& json, const std::string& source) {
-  io::JsonFields fields(json, source);
-  TorchConfig config;
-  fields.ReadIfPresent("threads", &config.threads);
-  fields.ReadIfPresent("interop_threads", &config.interop_threads);
-  fields.ReadIfPresent("device", &config.device);
-  if (const std::optional<int64_t> seed = fields.Optional<int64_t>("seed")) {
-    if (*seed < 0) fields.ThrowFieldError("seed", "must be >= 0, got " + std::to_string(*seed));
-    config.seed = static_cast<uint64_t>(*seed);
-  }
-  fields.ReadIfPresent("deterministic", &config.deterministic);
-  fields.RejectUnknownKeys();
-  try {
-    config.ValidateOrThrow();
-  } catch (const std::invalid_argument& error) {
-    GRASPOSE_THROW_ARG(source << ": " << error.what());
-  }
-  return config;
+  return io::ReadConfig<TorchConfig>(json, source);
 }
 
 std::string TorchRuntime::Describe() const {

@@ -6,6 +6,7 @@
 #include "graspose/core/enum_names.h"
 #include "graspose/core/error.h"
 #include "graspose/core/math.h"
+#include "graspose/io/config_archive.h"
 #include "graspose/io/json_config.h"
 
 namespace graspose::learn {
@@ -67,30 +68,23 @@ void LearningRateScheduleConfig::ValidateOrThrow() const {
                          << base_learning_rate << ")]");
 }
 
-nlohmann::json ToJson(const LearningRateScheduleConfig& config) {
-  return {{"kind", ScheduleKindName(config.kind)},
-          {"base_learning_rate", config.base_learning_rate},
-          {"warmup_steps", config.warmup_steps},
-          {"step_size", config.step_size},
-          {"gamma", config.gamma},
-          {"total_steps", config.total_steps},
-          {"min_learning_rate", config.min_learning_rate}};
+template <typename Archive>
+void Serialize(Archive& a, LearningRateScheduleConfig& c) {
+  a.Enum("kind", c.kind, kScheduleKindNames, "learning-rate schedule");
+  a.Field("base_learning_rate", c.base_learning_rate);
+  a.Field("warmup_steps", c.warmup_steps);
+  a.Field("step_size", c.step_size);
+  a.Field("gamma", c.gamma);
+  a.Field("total_steps", c.total_steps);
+  a.Field("min_learning_rate", c.min_learning_rate);
 }
+GRASPOSE_INSTANTIATE_SERIALIZE(LearningRateScheduleConfig);
+
+nlohmann::json ToJson(const LearningRateScheduleConfig& config) { return io::WriteConfig(config); }
 
 LearningRateScheduleConfig LearningRateScheduleConfigFromJson(const nlohmann::json& json,
                                                               const std::string& source) {
-  io::JsonFields fields(json, source);
-  LearningRateScheduleConfig config;
-  io::ReadParsedIfPresent(fields, "kind", ParseScheduleKind, &config.kind);
-  fields.ReadIfPresent("base_learning_rate", &config.base_learning_rate);
-  fields.ReadIfPresent("warmup_steps", &config.warmup_steps);
-  fields.ReadIfPresent("step_size", &config.step_size);
-  fields.ReadIfPresent("gamma", &config.gamma);
-  fields.ReadIfPresent("total_steps", &config.total_steps);
-  fields.ReadIfPresent("min_learning_rate", &config.min_learning_rate);
-  fields.RejectUnknownKeys();
-  io::ValidateConfigFrom(config, source);
-  return config;
+  return io::ReadConfig<LearningRateScheduleConfig>(json, source);
 }
 
 LearningRateSchedule::LearningRateSchedule(const LearningRateScheduleConfig& config)
@@ -128,22 +122,19 @@ void EarlyStoppingConfig::ValidateOrThrow() const {
       "EarlyStoppingConfig: min_delta (" << min_delta << ") must be finite and >= 0");
 }
 
-nlohmann::json ToJson(const EarlyStoppingConfig& config) {
-  return {{"patience", config.patience},
-          {"min_delta", config.min_delta},
-          {"maximize", config.maximize}};
+template <typename Archive>
+void Serialize(Archive& a, EarlyStoppingConfig& c) {
+  a.Field("patience", c.patience);
+  a.Field("min_delta", c.min_delta);
+  a.Field("maximize", c.maximize);
 }
+GRASPOSE_INSTANTIATE_SERIALIZE(EarlyStoppingConfig);
+
+nlohmann::json ToJson(const EarlyStoppingConfig& config) { return io::WriteConfig(config); }
 
 EarlyStoppingConfig EarlyStoppingConfigFromJson(const nlohmann::json& json,
                                                 const std::string& source) {
-  io::JsonFields fields(json, source);
-  EarlyStoppingConfig config;
-  fields.ReadIfPresent("patience", &config.patience);
-  fields.ReadIfPresent("min_delta", &config.min_delta);
-  fields.ReadIfPresent("maximize", &config.maximize);
-  fields.RejectUnknownKeys();
-  io::ValidateConfigFrom(config, source);
-  return config;
+  return io::ReadConfig<EarlyStoppingConfig>(json, source);
 }
 
 EarlyStopping::EarlyStopping(const EarlyStoppingConfig& config) : config_(config) {

@@ -7,6 +7,7 @@
 
 #include "graspose/core/error.h"
 #include "graspose/core/math.h"
+#include "graspose/io/config_archive.h"
 #include "graspose/io/image_io.h"
 #include "graspose/io/json_config.h"
 #include "graspose/io/pose_json.h"
@@ -136,31 +137,21 @@ void DemoRenderConfig::ValidateOrThrow() const {
   LookAt(ToVector(camera_position_m), ToVector(camera_target_m));
 }
 
-nlohmann::json ToJson(const DemoRenderConfig& config) {
-  return {{"width_px", config.width_px},
-          {"height_px", config.height_px},
-          {"fov_y_deg", config.fov_y_deg},
-          {"camera_position_m", config.camera_position_m},
-          {"camera_target_m", config.camera_target_m},
-          {"settle_time_s", config.settle_time_s}};
+template <typename Archive>
+void Serialize(Archive& a, DemoRenderConfig& c) {
+  a.Field("width_px", c.width_px);
+  a.Field("height_px", c.height_px);
+  a.Field("fov_y_deg", c.fov_y_deg);
+  a.Field("camera_position_m", c.camera_position_m);
+  a.Field("camera_target_m", c.camera_target_m);
+  a.Field("settle_time_s", c.settle_time_s);
 }
+GRASPOSE_INSTANTIATE_SERIALIZE(DemoRenderConfig);
+
+nlohmann::json ToJson(const DemoRenderConfig& config) { return io::WriteConfig(config); }
 
 DemoRenderConfig DemoRenderConfigFromJson(const nlohmann::json& json, const std::string& source) {
-  DemoRenderConfig config;
-  io::JsonFields fields(json, source);
-  fields.ReadIfPresent("width_px", &config.width_px);
-  fields.ReadIfPresent("height_px", &config.height_px);
-  fields.ReadIfPresent("fov_y_deg", &config.fov_y_deg);
-  fields.ReadIfPresent("camera_position_m", &config.camera_position_m);
-  fields.ReadIfPresent("camera_target_m", &config.camera_target_m);
-  fields.ReadIfPresent("settle_time_s", &config.settle_time_s);
-  fields.RejectUnknownKeys();
-  try {
-    config.ValidateOrThrow();
-  } catch (const std::invalid_argument& error) {
-    GRASPOSE_THROW_ARG(source << ": " << error.what());
-  }
-  return config;
+  return io::ReadConfig<DemoRenderConfig>(json, source);
 }
 
 DemoRenderSummary RenderDemoWorld(const std::filesystem::path& out_dir,

@@ -1,6 +1,4 @@
-# One test executable per *_test.cpp file.
-file(GLOB sim_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
-foreach(test_source ${sim_tests})
-  get_filename_component(unit ${test_source} NAME_WE)
-  graspose_test(NAME sim_${unit} SOURCES ${test_source} DEPS graspose::sim)
+# One test executable per unit.
+foreach(unit camera_view demo_world mjcf_text renderer scene_builder studio world)
+  graspose_test(NAME sim_${unit}_test SOURCES ${unit}_test.cpp DEPS graspose::sim)
 endforeach()

@@ -225,7 +225,7 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
       const fs::path split = dir / "test_session" / "ground_truth";
       const int every = std::max(1, settings->test_frames / std::max(1, settings->overlays));
       int seen = 0;
-      const std::vector<rigid::PosePrediction> predictions = rigid::PredictBopSplit(
+      const std::vector<io::PosePrediction> predictions = rigid::PredictBopSplit(
           estimator, split, {},
           [&](const rigid::BopImageResult& image) {
             if (seen++ % every != 0 || !image.estimate->has_value()) return;
@@ -234,7 +234,7 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
                 rigid::DrawApeEstimate(*image.image, *image.camera, object, **image.estimate));
           },
           progress);
-      rigid::WriteBopResultsCsv(dir / "eval" / "results_ape.csv", predictions);
+      io::WriteBopResultsCsv(dir / "eval" / "results_ape.csv", predictions);
       rigid::PoseEvalConfig eval_config;
       eval_config.obj_ids = {object.obj_id};
       const rigid::PoseEvalResult evaluation =

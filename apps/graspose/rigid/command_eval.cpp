@@ -83,7 +83,7 @@ Command RegisterEvalCommand(CLI::App& parent, GlobalOptions& options) {
                        "give exactly one of --predictions (a BOP results CSV) and --model");
     const fs::path split = GroundTruthSplitOf(settings->ground_truth);
     fs::create_directories(settings->out);
-    std::vector<rigid::PosePrediction> predictions;
+    std::vector<io::PosePrediction> predictions;
     std::map<int, std::string> names;
     rigid::PoseEvalConfig config;
     config.obj_ids = settings->obj_ids;
@@ -99,9 +99,9 @@ Command RegisterEvalCommand(CLI::App& parent, GlobalOptions& options) {
       core::ProgressOptions progress;
       progress.quiet = options.quiet;
       predictions = rigid::PredictBopSplit(estimator, split, predict_options, {}, progress);
-      rigid::WriteBopResultsCsv(fs::path(settings->out) / "results_ape.csv", predictions);
+      io::WriteBopResultsCsv(fs::path(settings->out) / "results_ape.csv", predictions);
     } else {
-      predictions = rigid::ReadBopResultsCsv(settings->predictions);
+      predictions = io::ReadBopResultsCsv(settings->predictions);
     }
     const rigid::PoseEvalResult evaluation = rigid::EvaluatePoses(split, predictions, config);
     rigid::WritePoseEvalReport(settings->out, evaluation, names);

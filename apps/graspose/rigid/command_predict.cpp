@@ -151,7 +151,7 @@ RunStats PredictBop(const PredictOptions& settings, rigid::ApeEstimator& estimat
   rigid::BopPredictOptions bop_options;
   bop_options.max_images = settings.max_frames;
   bop_options.min_score = settings.min_score;
-  const std::vector<rigid::PosePrediction> predictions = rigid::PredictBopSplit(
+  const std::vector<io::PosePrediction> predictions = rigid::PredictBopSplit(
       estimator, settings.input, bop_options,
       [&](const rigid::BopImageResult& image) {
         Count(&stats, *image.estimate, settings.min_score);
@@ -169,7 +169,7 @@ RunStats PredictBop(const PredictOptions& settings, rigid::ApeEstimator& estimat
       },
       progress);
   if (!settings.out.empty()) {
-    rigid::WriteBopResultsCsv(fs::path(settings.out) / "results_ape.csv", predictions);
+    io::WriteBopResultsCsv(fs::path(settings.out) / "results_ape.csv", predictions);
   }
   return stats;
 }

@@ -1,18 +1,12 @@
 // JSON files and field-by-field reading with error messages that name the file and the field.
 //
-// Every XxxConfig in graspose round-trips through JSON the same way (see
-// tests/io/json_config_test.cpp, ExampleCaptureConfig, for a complete worked example):
+// Configs are read and written through config_archive.h, which builds on JsonFields: one
+// Serialize() per config names each field once. JsonFields reads any JSON object field by field:
 //
-//   nlohmann::json ToJson(const FooConfig& config);          // every field, SI units
-//   FooConfig FooConfigFromJson(const nlohmann::json& json, const std::string& source) {
-//     FooConfig config;                                       // in-class defaults
-//     JsonFields fields(json, source);
-//     fields.ReadIfPresent("fps", &config.fps);               // absent: keep the default
-//     config.name = fields.Required<std::string>("name");     // absent: throws
-//     fields.RejectUnknownKeys();                             // a typo is an error
-//     config.ValidateOrThrow();
-//     return config;
-//   }
+//   JsonFields fields(json, "camera.json");
+//   fields.ReadIfPresent("fps", &fps);                       // absent: keep the default
+//   const std::string name = fields.Required<std::string>("name");   // absent: throws
+//   fields.RejectUnknownKeys();                              // a typo is an error
 //
 // Messages look like
 //   config "a.json": parse error at line 3, column 5: syntax error while parsing object ...
@@ -75,8 +69,8 @@ struct JsonConversionError {
   const nlohmann::json* got = nullptr;
 };
 
-/// Converts JSON values to C++ types. Specialised for bool, int, int64_t, double, std::string,
-/// nlohmann::json, std::vector<T> and std::array<T, N> of those.
+/// Converts JSON values to C++ types. Specialised for bool, int, int64_t, uint64_t, double,
+/// std::string, nlohmann::json, std::vector<T> and std::array<T, N> of those.
 template <typename T>
 struct JsonConverter;
 
@@ -135,6 +129,21 @@ struct JsonConverter<int64_t> {
       *error = {kExpected, "", &value};
       return false;
     }
+    return true;
+  }
+};
+
+/// Seeds and counts stored as uint64_t: JSON integers in [0, 2^63 - 1].
+template <>
+struct JsonConverter<uint64_t> {
+  static constexpr const char* kExpected = "an integer >= 0";
+  static bool Convert(const nlohmann::json& value, uint64_t* out, JsonConversionError* error) {
+    int64_t wide = 0;
+    if (!ConvertJsonInteger(value, 0, std::numeric_limits<int64_t>::max(), &wide)) {
+      *error = {kExpected, "", &value};
+      return false;
+    }
+    *out = static_cast<uint64_t>(wide);
     return true;
   }
 };

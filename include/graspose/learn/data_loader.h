@@ -54,6 +54,9 @@ struct DataLoaderConfig {
   void ValidateOrThrow() const;
 };
 
+/// Names every field of a DataLoaderConfig for the config archives (io/config_archive.h).
+template <typename Archive>
+void Serialize(Archive& archive, DataLoaderConfig& config);
 /// Every field of `config`.
 nlohmann::json ToJson(const DataLoaderConfig& config);
 /// Reads a DataLoaderConfig. Throws std::invalid_argument naming `source` and the field.

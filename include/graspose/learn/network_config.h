@@ -36,6 +36,9 @@ struct ResNetConfig {
 /// 50/101/152 (bottleneck expansion 4). Throws std::invalid_argument for an invalid config.
 int64_t ResNetFeatureSize(const ResNetConfig& config);
 
+/// Names every field of a ResNetConfig for the config archives (io/config_archive.h).
+template <typename Archive>
+void Serialize(Archive& archive, ResNetConfig& config);
 /// Every field of `config`.
 nlohmann::json ToJson(const ResNetConfig& config);
 /// Reads a ResNetConfig; `source` names the file in messages. Throws std::invalid_argument.
@@ -65,6 +68,9 @@ struct HourglassConfig {
   void ValidateOrThrow() const;
 };
 
+/// Names every field of a HourglassConfig for the config archives (io/config_archive.h).
+template <typename Archive>
+void Serialize(Archive& archive, HourglassConfig& config);
 /// Every field of `config`.
 nlohmann::json ToJson(const HourglassConfig& config);
 /// Reads a HourglassConfig; `source` names the file in messages. Throws std::invalid_argument.

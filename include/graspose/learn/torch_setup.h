@@ -39,6 +39,9 @@ struct TorchConfig {
   void ValidateOrThrow() const;
 };
 
+/// Names every field of a TorchConfig for the config archives (io/config_archive.h).
+template <typename Archive>
+void Serialize(Archive& archive, TorchConfig& config);
 /// Every field of `config`.
 nlohmann::json ToJson(const TorchConfig& config);
 /// Reads a TorchConfig (absent fields keep their defaults; unknown keys are rejected; seed is

@@ -52,6 +52,9 @@ struct LearningRateScheduleConfig {
   void ValidateOrThrow() const;
 };
 
+/// Names every field of a LearningRateScheduleConfig for the config archives (io/config_archive.h).
+template <typename Archive>
+void Serialize(Archive& archive, LearningRateScheduleConfig& config);
 /// Every field of `config` ("kind" as its name).
 nlohmann::json ToJson(const LearningRateScheduleConfig& config);
 /// Reads a schedule config. Throws std::invalid_argument naming `source` and the field.
@@ -93,6 +96,9 @@ struct EarlyStoppingConfig {
   void ValidateOrThrow() const;
 };
 
+/// Names every field of a EarlyStoppingConfig for the config archives (io/config_archive.h).
+template <typename Archive>
+void Serialize(Archive& archive, EarlyStoppingConfig& config);
 /// Every field of `config`.
 nlohmann::json ToJson(const EarlyStoppingConfig& config);
 /// Reads an early-stopping config. Throws std::invalid_argument naming `source` and the field.

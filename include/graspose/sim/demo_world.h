@@ -67,6 +67,9 @@ struct DemoRenderConfig {
   void ValidateOrThrow() const;
 };
 
+/// Names every field of a DemoRenderConfig for the config archives (io/config_archive.h).
+template <typename Archive>
+void Serialize(Archive& archive, DemoRenderConfig& config);
 /// Every field of `config` (SI units, field names as in the struct).
 nlohmann::json ToJson(const DemoRenderConfig& config);
 /// Reads a DemoRenderConfig; absent fields keep their defaults. Throws std::invalid_argument

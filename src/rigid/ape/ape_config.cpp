@@ -7,6 +7,7 @@
 
 #include "graspose/core/enum_names.h"
 #include "graspose/core/error.h"
+#include "graspose/io/config_archive.h"
 #include "graspose/io/json_config.h"
 
 namespace graspose::rigid {
@@ -26,22 +27,6 @@ constexpr core::EnumName<RotationCrop> kRotationCrops[] = {
 
 bool InRange(double value, double low, double high) {
   return std::isfinite(value) && value >= low && value <= high;
-}
-
-// The JSON of `base` with the fields of `patch` put over it (recursively for objects), so that
-// a config file names only what it changes. Unknown keys of `patch` survive and are rejected by
-// the strict reader that parses the result.
-json Overlay(json base, const json& patch, const std::string& source) {
-  GRASPOSE_CHECK_ARG(patch.is_object(),
-                     source << ": expected a JSON object, got " << io::JsonValueForMessage(patch));
-  for (const auto& item : patch.items()) {
-    if (item.value().is_object() && base.contains(item.key()) && base[item.key()].is_object()) {
-      base[item.key()] = Overlay(base[item.key()], item.value(), source);
-    } else {
-      base[item.key()] = item.value();
-    }
-  }
-  return base;
 }
 
 }  // namespace
@@ -171,48 +156,30 @@ const std::vector<std::string>& ApeNetworkPresetNames() {
   return names;
 }
 
-json ToJson(const ApeNetworkConfig& config) {
-  return {{"detector_width_px", config.detector_width_px},
-          {"detector_height_px", config.detector_height_px},
-          {"detector", learn::ToJson(config.detector)},
-          {"crop_size_px", config.crop_size_px},
-          {"crop_context", config.crop_context},
-          {"mask_outside_box", config.mask_outside_box},
-          {"position", learn::ToJson(config.position)},
-          {"depth", learn::ToJson(config.depth)},
-          {"box_refinements", config.box_refinements},
-          {"rotation", learn::ToJson(config.rotation)},
-          {"rotation_frame", RotationFrameName(config.rotation_frame)},
-          {"rotation_crop", RotationCropName(config.rotation_crop)},
-          {"rotation_crop_context", config.rotation_crop_context},
-          {"heatmap_sigma", config.heatmap_sigma}};
+template <typename Archive>
+void Serialize(Archive& a, ApeNetworkConfig& c) {
+  a.Field("detector_width_px", c.detector_width_px);
+  a.Field("detector_height_px", c.detector_height_px);
+  a.Object("detector", c.detector);
+  a.Field("crop_size_px", c.crop_size_px);
+  a.Field("crop_context", c.crop_context);
+  a.Field("mask_outside_box", c.mask_outside_box);
+  a.Object("position", c.position);
+  a.Object("depth", c.depth);
+  a.Field("box_refinements", c.box_refinements);
+  a.Object("rotation", c.rotation);
+  a.Enum("rotation_frame", c.rotation_frame, kRotationFrames, "rotation frame");
+  a.Enum("rotation_crop", c.rotation_crop, kRotationCrops, "rotation crop");
+  a.Field("rotation_crop_context", c.rotation_crop_context);
+  a.Field("heatmap_sigma", c.heatmap_sigma);
 }
+GRASPOSE_INSTANTIATE_SERIALIZE(ApeNetworkConfig);
+
+json ToJson(const ApeNetworkConfig& config) { return io::WriteConfig(config); }
 
 ApeNetworkConfig ApeNetworkConfigFromJson(const json& document, const std::string& source,
                                           const ApeNetworkConfig& base) {
-  const json merged = Overlay(ToJson(base), document, source);
-  ApeNetworkConfig config;
-  const io::JsonFields fields(merged, source);
-  fields.ReadIfPresent("detector_width_px", &config.detector_width_px);
-  fields.ReadIfPresent("detector_height_px", &config.detector_height_px);
-  config.detector =
-      learn::HourglassConfigFromJson(fields.RequiredValue("detector"), source + ": detector");
-  fields.ReadIfPresent("crop_size_px", &config.crop_size_px);
-  fields.ReadIfPresent("crop_context", &config.crop_context);
-  fields.ReadIfPresent("mask_outside_box", &config.mask_outside_box);
-  config.position =
-      learn::HourglassConfigFromJson(fields.RequiredValue("position"), source + ": position");
-  config.depth = learn::ResNetConfigFromJson(fields.RequiredValue("depth"), source + ": depth");
-  fields.ReadIfPresent("box_refinements", &config.box_refinements);
-  config.rotation =
-      learn::ResNetConfigFromJson(fields.RequiredValue("rotation"), source + ": rotation");
-  io::ReadParsedIfPresent(fields, "rotation_frame", ParseRotationFrame, &config.rotation_frame);
-  io::ReadParsedIfPresent(fields, "rotation_crop", ParseRotationCrop, &config.rotation_crop);
-  fields.ReadIfPresent("rotation_crop_context", &config.rotation_crop_context);
-  fields.ReadIfPresent("heatmap_sigma", &config.heatmap_sigma);
-  fields.RejectUnknownKeys();
-  io::ValidateConfigFrom(config, source);
-  return config;
+  return io::ReadConfig<ApeNetworkConfig>(document, source, base);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -229,25 +196,20 @@ void ApeLossWeights::ValidateOrThrow() const {
   GRASPOSE_CHECK_ARG(sum > 0.0, "ApeLossWeights: alpha, beta, gamma, delta and epsilon are all 0");
 }
 
-json ToJson(const ApeLossWeights& weights) {
-  return {{"alpha", weights.alpha},
-          {"beta", weights.beta},
-          {"gamma", weights.gamma},
-          {"delta", weights.delta},
-          {"epsilon", weights.epsilon}};
+template <typename Archive>
+void Serialize(Archive& a, ApeLossWeights& c) {
+  a.Field("alpha", c.alpha);
+  a.Field("beta", c.beta);
+  a.Field("gamma", c.gamma);
+  a.Field("delta", c.delta);
+  a.Field("epsilon", c.epsilon);
 }
+GRASPOSE_INSTANTIATE_SERIALIZE(ApeLossWeights);
+
+json ToJson(const ApeLossWeights& weights) { return io::WriteConfig(weights); }
 
 ApeLossWeights ApeLossWeightsFromJson(const json& document, const std::string& source) {
-  ApeLossWeights weights;
-  const io::JsonFields fields(document, source);
-  fields.ReadIfPresent("alpha", &weights.alpha);
-  fields.ReadIfPresent("beta", &weights.beta);
-  fields.ReadIfPresent("gamma", &weights.gamma);
-  fields.ReadIfPresent("delta", &weights.delta);
-  fields.ReadIfPresent("epsilon", &weights.epsilon);
-  fields.RejectUnknownKeys();
-  io::ValidateConfigFrom(weights, source);
-  return weights;
+  return io::ReadConfig<ApeLossWeights>(document, source);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -291,44 +253,28 @@ void ApeDataConfig::ValidateOrThrow() const {
                      kWhere << "val_fraction (" << val_fraction << ") must lie in [0, 0.9]");
 }
 
-json ToJson(const ApeDataConfig& config) {
-  return {{"backgrounds_dir", config.backgrounds_dir},
-          {"keep_background_probability", config.keep_background_probability},
-          {"blend", ToJson(config.blend)},
-          {"blend_box_probability", config.blend_box_probability},
-          {"blend_box_margin", config.blend_box_margin},
-          {"crop_shift", config.crop_shift},
-          {"crop_scale", config.crop_scale},
-          {"rotation_crop_shift", config.rotation_crop_shift},
-          {"rotation_crop_scale", config.rotation_crop_scale},
-          {"crop_rotation_deg", config.crop_rotation_deg},
-          {"detector_zoom", config.detector_zoom},
-          {"val_fraction", config.val_fraction},
-          {"cache_images", config.cache_images}};
+template <typename Archive>
+void Serialize(Archive& a, ApeDataConfig& c) {
+  a.Field("backgrounds_dir", c.backgrounds_dir);
+  a.Field("keep_background_probability", c.keep_background_probability);
+  a.Object("blend", c.blend);
+  a.Field("blend_box_probability", c.blend_box_probability);
+  a.Field("blend_box_margin", c.blend_box_margin);
+  a.Field("crop_shift", c.crop_shift);
+  a.Field("crop_scale", c.crop_scale);
+  a.Field("rotation_crop_shift", c.rotation_crop_shift);
+  a.Field("rotation_crop_scale", c.rotation_crop_scale);
+  a.Field("crop_rotation_deg", c.crop_rotation_deg);
+  a.Field("detector_zoom", c.detector_zoom);
+  a.Field("val_fraction", c.val_fraction);
+  a.Field("cache_images", c.cache_images);
 }
+GRASPOSE_INSTANTIATE_SERIALIZE(ApeDataConfig);
+
+json ToJson(const ApeDataConfig& config) { return io::WriteConfig(config); }
 
 ApeDataConfig ApeDataConfigFromJson(const json& document, const std::string& source) {
-  ApeDataConfig config;
-  const io::JsonFields fields(document, source);
-  fields.ReadIfPresent("backgrounds_dir", &config.backgrounds_dir);
-  fields.ReadIfPresent("keep_background_probability", &config.keep_background_probability);
-  if (const json* blend = fields.Find("blend")) {
-    config.blend = AugmentConfigFromJson(Overlay(ToJson(config.blend), *blend, source + ": blend"),
-                                         source + ": blend");
-  }
-  fields.ReadIfPresent("blend_box_probability", &config.blend_box_probability);
-  fields.ReadIfPresent("blend_box_margin", &config.blend_box_margin);
-  fields.ReadIfPresent("crop_shift", &config.crop_shift);
-  fields.ReadIfPresent("crop_scale", &config.crop_scale);
-  fields.ReadIfPresent("rotation_crop_shift", &config.rotation_crop_shift);
-  fields.ReadIfPresent("rotation_crop_scale", &config.rotation_crop_scale);
-  fields.ReadIfPresent("crop_rotation_deg", &config.crop_rotation_deg);
-  fields.ReadIfPresent("detector_zoom", &config.detector_zoom);
-  fields.ReadIfPresent("val_fraction", &config.val_fraction);
-  fields.ReadIfPresent("cache_images", &config.cache_images);
-  fields.RejectUnknownKeys();
-  io::ValidateConfigFrom(config, source);
-  return config;
+  return io::ReadConfig<ApeDataConfig>(document, source);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -378,72 +324,45 @@ ApeTrainConfig ApeTrainPreset(const std::string& preset) {
   return config;
 }
 
-json ToJson(const ApeTrainConfig& config) {
-  return {{"preset", config.preset},
-          {"network", ToJson(config.network)},
-          {"loss", ToJson(config.loss)},
-          {"data", ToJson(config.data)},
-          {"steps", config.steps},
-          {"batch_size", config.batch_size},
-          {"loader_workers", config.loader_workers},
-          {"schedule", learn::ToJson(config.schedule)},
-          {"weight_decay", config.weight_decay},
-          {"eval_every", config.eval_every},
-          {"checkpoint_every", config.checkpoint_every},
-          {"early_stopping", learn::ToJson(config.early_stopping)},
-          {"seed", config.seed},
-          {"device", config.device},
-          {"threads", config.threads}};
+template <typename Archive>
+void Serialize(Archive& a, ApeTrainConfig& c) {
+  a.Field("preset", c.preset);
+  a.Object("network", c.network);
+  a.Object("loss", c.loss);
+  a.Object("data", c.data);
+  a.Field("steps", c.steps);
+  a.Field("batch_size", c.batch_size);
+  a.Field("loader_workers", c.loader_workers);
+  a.Object("schedule", c.schedule);
+  a.Field("weight_decay", c.weight_decay);
+  a.Field("eval_every", c.eval_every);
+  a.Field("checkpoint_every", c.checkpoint_every);
+  a.Object("early_stopping", c.early_stopping);
+  a.Field("seed", c.seed);
+  a.Field("device", c.device);
+  a.Field("threads", c.threads);
 }
+GRASPOSE_INSTANTIATE_SERIALIZE(ApeTrainConfig);
+
+json ToJson(const ApeTrainConfig& config) { return io::WriteConfig(config); }
 
 ApeTrainConfig ApeTrainConfigFromJson(const json& document, const std::string& source) {
   const io::JsonFields fields(document, source);
-  ApeTrainConfig config = ApeTrainPreset(fields.ValueOr<std::string>("preset", "cpu"));
-  if (const json* network = fields.Find("network")) {
-    config.network = ApeNetworkConfigFromJson(*network, source + ": network", config.network);
-  }
-  if (const json* loss = fields.Find("loss")) {
-    config.loss = ApeLossWeightsFromJson(*loss, source + ": loss");
-  }
-  if (const json* data = fields.Find("data")) {
-    config.data = ApeDataConfigFromJson(*data, source + ": data");
-  }
-  const bool steps_given = fields.ReadIfPresent("steps", &config.steps);
-  fields.ReadIfPresent("batch_size", &config.batch_size);
-  fields.ReadIfPresent("loader_workers", &config.loader_workers);
-  if (const json* schedule = fields.Find("schedule")) {
-    const bool total_given = schedule->is_object() && schedule->contains("total_steps");
-    const bool warmup_given = schedule->is_object() && schedule->contains("warmup_steps");
-    config.schedule = learn::LearningRateScheduleConfigFromJson(
-        Overlay(learn::ToJson(config.schedule), *schedule, source + ": schedule"),
-        source + ": schedule");
-    if (!total_given) {
-      config.schedule.total_steps = config.steps;
-      // As with "steps" alone: the preset's warm-up must fit a shorter run.
-      if (!warmup_given) {
-        config.schedule.warmup_steps =
-            std::min<int64_t>(config.schedule.warmup_steps, std::max<int64_t>(0, config.steps - 1));
-      }
-    }
-  } else if (steps_given) {
+  ApeTrainConfig config = io::ReadConfigFields(
+      document, source, ApeTrainPreset(fields.ValueOr<std::string>("preset", "cpu")));
+  // The preset's schedule follows the run's length unless the file sets it, and its warm-up
+  // must fit a shorter run.
+  const json* schedule = fields.Find("schedule");
+  const bool total_given = schedule != nullptr && schedule->contains("total_steps");
+  const bool warmup_given = schedule != nullptr && schedule->contains("warmup_steps");
+  if (!total_given && (schedule != nullptr || fields.Has("steps"))) {
     config.schedule.total_steps = config.steps;
-    config.schedule.warmup_steps =
-        std::min<int64_t>(config.schedule.warmup_steps, std::max<int64_t>(0, config.steps - 1));
+    if (!warmup_given) {
+      config.schedule.warmup_steps =
+          std::min<int64_t>(config.schedule.warmup_steps, std::max<int64_t>(0, config.steps - 1));
+    }
   }
-  fields.ReadIfPresent("weight_decay", &config.weight_decay);
-  if (!fields.ReadIfPresent("eval_every", &config.eval_every)) {
-    config.eval_every = std::min(config.eval_every, config.steps);
-  }
-  fields.ReadIfPresent("checkpoint_every", &config.checkpoint_every);
-  if (const json* early = fields.Find("early_stopping")) {
-    config.early_stopping = learn::EarlyStoppingConfigFromJson(
-        Overlay(learn::ToJson(config.early_stopping), *early, source + ": early_stopping"),
-        source + ": early_stopping");
-  }
-  fields.ReadIfPresent("seed", &config.seed);
-  fields.ReadIfPresent("device", &config.device);
-  fields.ReadIfPresent("threads", &config.threads);
-  fields.RejectUnknownKeys();
+  if (!fields.Has("eval_every")) config.eval_every = std::min(config.eval_every, config.steps);
   io::ValidateConfigFrom(config, source);
   return config;
 }

@@ -220,7 +220,7 @@ cv::Mat DrawApeEstimate(const cv::Mat& image_bgr, const camera::PinholeCamera& c
   return overlay;
 }
 
-std::vector<PosePrediction> PredictBopSplit(
+std::vector<io::PosePrediction> PredictBopSplit(
     ApeEstimator& estimator, const fs::path& split_dir, const BopPredictOptions& options,
     const std::function<void(const BopImageResult&)>& on_image,
     const core::ProgressOptions& progress) {
@@ -236,7 +236,7 @@ std::vector<PosePrediction> PredictBopSplit(
   }
   if (options.max_images > 0) total = std::min(total, options.max_images);
   const int obj_id = estimator.object().obj_id;
-  std::vector<PosePrediction> predictions;
+  std::vector<io::PosePrediction> predictions;
   core::ProgressBar bar("estimating poses", total, progress);
   int64_t done = 0;
   for (const io::BopScene& scene : scenes) {
@@ -267,7 +267,7 @@ std::vector<PosePrediction> PredictBopSplit(
           image, camera, truth.has_value() ? &*truth : nullptr,
           /*refine_box=*/!truth.has_value() || options.refine_ground_truth_boxes);
       if (estimate.has_value() && estimate->pose.score >= options.min_score) {
-        PosePrediction prediction;
+        io::PosePrediction prediction;
         prediction.scene_id = scene.scene_id();
         prediction.im_id = image_id;
         prediction.obj_id = estimate->pose.obj_id;

@@ -23,6 +23,7 @@
 #include "graspose/core/thread_pool.h"
 #include "graspose/io/atomic_file.h"
 #include "graspose/io/bop_dataset.h"
+#include "graspose/io/config_archive.h"
 #include "graspose/io/image_io.h"
 #include "graspose/io/json_config.h"
 #include "graspose/io/run_folder.h"
@@ -146,15 +147,6 @@ void CheckBlendInputs(const cv::Mat& image_bgr, const cv::Mat& mask, const cv::M
 }
 
 // Parses the JSON string field `key` (if present) as one of `values` named by `name`.
-// Reads the enum field `key` named by `table`; an unknown name is an error of that field.
-template <typename Enum, size_t N>
-void ReadEnumIfPresent(const io::JsonFields& fields, const std::string& key,
-                       const core::EnumName<Enum> (&table)[N], const char* what, Enum* field) {
-  io::ReadParsedIfPresent(
-      fields, key, [&](const std::string& text) { return core::ParseEnumName(table, text, what); },
-      field);
-}
-
 void CheckRange(bool ok, const char* field, double value, const char* range) {
   GRASPOSE_CHECK_ARG(ok, "AugmentConfig: " << field << " (" << value << ") must be " << range);
 }
@@ -533,51 +525,32 @@ void AugmentConfig::ValidateOrThrow() const {
   CheckRange(threads >= 0 && threads <= kMaxThreads, "threads", threads, "in [0, 256]");
 }
 
-json ToJson(const AugmentConfig& config) {
-  json out;
-  out["variants_per_frame"] = config.variants_per_frame;
-  out["backgrounds_dir"] = config.backgrounds_dir;
-  out["blend_mode"] = BlendModeChoiceName(config.blend_mode);
-  out["mask_source"] = MaskSourceName(config.mask_source);
-  out["mask_dilation_px"] = config.mask_dilation_px;
-  out["brightness_jitter"] = config.brightness_jitter;
-  out["contrast_jitter"] = config.contrast_jitter;
-  out["hue_jitter_deg"] = config.hue_jitter_deg;
-  out["saturation_jitter"] = config.saturation_jitter;
-  out["blur_probability"] = config.blur_probability;
-  out["blur_max_sigma_px"] = config.blur_max_sigma_px;
-  out["noise_max_stddev"] = config.noise_max_stddev;
-  out["seed"] = config.seed;
-  out["image_format"] = config.image_format;
-  out["jpg_quality"] = config.jpg_quality;
-  out["flush_every"] = config.flush_every;
-  out["threads"] = config.threads;
-  return out;
+template <typename Archive>
+void Serialize(Archive& a, AugmentConfig& c) {
+  a.Field("variants_per_frame", c.variants_per_frame);
+  a.Field("backgrounds_dir", c.backgrounds_dir);
+  a.Enum("blend_mode", c.blend_mode, kBlendModeChoiceNames, "blend mode");
+  a.Enum("mask_source", c.mask_source, kMaskSourceNames, "mask source");
+  a.Field("mask_dilation_px", c.mask_dilation_px);
+  a.Field("brightness_jitter", c.brightness_jitter);
+  a.Field("contrast_jitter", c.contrast_jitter);
+  a.Field("hue_jitter_deg", c.hue_jitter_deg);
+  a.Field("saturation_jitter", c.saturation_jitter);
+  a.Field("blur_probability", c.blur_probability);
+  a.Field("blur_max_sigma_px", c.blur_max_sigma_px);
+  a.Field("noise_max_stddev", c.noise_max_stddev);
+  a.Field("seed", c.seed);
+  a.Field("image_format", c.image_format);
+  a.Field("jpg_quality", c.jpg_quality);
+  a.Field("flush_every", c.flush_every);
+  a.Field("threads", c.threads);
 }
+GRASPOSE_INSTANTIATE_SERIALIZE(AugmentConfig);
+
+json ToJson(const AugmentConfig& config) { return io::WriteConfig(config); }
 
 AugmentConfig AugmentConfigFromJson(const json& document, const std::string& source) {
-  AugmentConfig config;
-  const io::JsonFields fields(document, source);
-  fields.ReadIfPresent("variants_per_frame", &config.variants_per_frame);
-  fields.ReadIfPresent("backgrounds_dir", &config.backgrounds_dir);
-  ReadEnumIfPresent(fields, "blend_mode", kBlendModeChoiceNames, "blend mode", &config.blend_mode);
-  ReadEnumIfPresent(fields, "mask_source", kMaskSourceNames, "mask source", &config.mask_source);
-  fields.ReadIfPresent("mask_dilation_px", &config.mask_dilation_px);
-  fields.ReadIfPresent("brightness_jitter", &config.brightness_jitter);
-  fields.ReadIfPresent("contrast_jitter", &config.contrast_jitter);
-  fields.ReadIfPresent("hue_jitter_deg", &config.hue_jitter_deg);
-  fields.ReadIfPresent("saturation_jitter", &config.saturation_jitter);
-  fields.ReadIfPresent("blur_probability", &config.blur_probability);
-  fields.ReadIfPresent("blur_max_sigma_px", &config.blur_max_sigma_px);
-  fields.ReadIfPresent("noise_max_stddev", &config.noise_max_stddev);
-  fields.ReadIfPresent("seed", &config.seed);
-  fields.ReadIfPresent("image_format", &config.image_format);
-  fields.ReadIfPresent("jpg_quality", &config.jpg_quality);
-  fields.ReadIfPresent("flush_every", &config.flush_every);
-  fields.ReadIfPresent("threads", &config.threads);
-  fields.RejectUnknownKeys();
-  io::ValidateConfigFrom(config, source);
-  return config;
+  return io::ReadConfig<AugmentConfig>(document, source);
 }
 
 PhotometricJitter SamplePhotometricJitter(const AugmentConfig& config, core::Rng& rng) {

@@ -18,6 +18,7 @@
 #include "graspose/core/math.h"
 #include "graspose/geometry/rotation.h"
 #include "graspose/io/camera_file.h"
+#include "graspose/io/config_archive.h"
 #include "graspose/io/json_config.h"
 
 namespace graspose::rigid {
@@ -533,43 +534,24 @@ void DetectionOptions::ValidateOrThrow() const {
       "charuco_min_adjacent_markers (" << charuco_min_adjacent_markers << ") must be 1 or 2");
 }
 
-nlohmann::json ToJson(const DetectionOptions& options) {
-  return {{"corner_refinement", CornerRefinementName(options.corner_refinement)},
-          {"subpixel_window_px", options.subpixel_window_px},
-          {"subpixel_max_iterations", options.subpixel_max_iterations},
-          {"subpixel_min_accuracy_px", options.subpixel_min_accuracy_px},
-          {"edge_iterations", options.edge_iterations},
-          {"interpolate_charuco_corners", options.interpolate_charuco_corners},
-          {"charuco_min_adjacent_markers", options.charuco_min_adjacent_markers}};
+template <typename Archive>
+void Serialize(Archive& a, DetectionOptions& c) {
+  a.Enum("corner_refinement", c.corner_refinement, kCornerRefinementNames, "corner refinement");
+  a.Field("subpixel_window_px", c.subpixel_window_px);
+  a.Field("subpixel_max_iterations", c.subpixel_max_iterations);
+  a.Field("subpixel_min_accuracy_px", c.subpixel_min_accuracy_px);
+  a.Field("edge_iterations", c.edge_iterations);
+  a.Field("interpolate_charuco_corners", c.interpolate_charuco_corners);
+  a.Field("charuco_min_adjacent_markers", c.charuco_min_adjacent_markers);
 }
+GRASPOSE_INSTANTIATE_SERIALIZE(DetectionOptions);
 
-namespace {
+nlohmann::json ToJson(const DetectionOptions& options) { return io::WriteConfig(options); }
 
-DetectionOptions ReadDetectionOptions(const io::JsonFields& fields) {
-  DetectionOptions options;
-  io::ReadParsedIfPresent(fields, "corner_refinement", ParseCornerRefinement,
-                          &options.corner_refinement);
-  fields.ReadIfPresent("subpixel_window_px", &options.subpixel_window_px);
-  fields.ReadIfPresent("subpixel_max_iterations", &options.subpixel_max_iterations);
-  fields.ReadIfPresent("subpixel_min_accuracy_px", &options.subpixel_min_accuracy_px);
-  fields.ReadIfPresent("edge_iterations", &options.edge_iterations);
-  fields.ReadIfPresent("interpolate_charuco_corners", &options.interpolate_charuco_corners);
-  fields.ReadIfPresent("charuco_min_adjacent_markers", &options.charuco_min_adjacent_markers);
-  fields.RejectUnknownKeys();
-  try {
-    options.ValidateOrThrow();
-  } catch (const std::invalid_argument& error) {
-    const std::string where = fields.prefix().empty() ? "" : " (" + fields.prefix() + ")";
-    GRASPOSE_THROW_ARG(fields.source() << where << ": " << error.what());
-  }
-  return options;
-}
+namespace {}  // namespace
 
-}  // namespace
-
-DetectionOptions DetectionOptionsFromJson(const nlohmann::json& json, const std::string& source,
-                                          const std::string& prefix) {
-  return ReadDetectionOptions(io::JsonFields(json, source, prefix));
+DetectionOptions DetectionOptionsFromJson(const nlohmann::json& json, const std::string& source) {
+  return io::ReadConfig<DetectionOptions>(json, source);
 }
 
 std::string BoardPoseMethodName(BoardPoseMethod method) {
@@ -608,38 +590,25 @@ void BoardPoseOptions::ValidateOrThrow() const {
                      "refine_max_iterations (" << refine_max_iterations << ") must be >= 1");
 }
 
-nlohmann::json ToJson(const BoardPoseOptions& options) {
-  return {
-      {"method", BoardPoseMethodName(options.method)},
-      {"detection", ToJson(options.detection)},
-      {"min_markers", options.min_markers},
-      {"reject_outlier_markers", options.reject_outlier_markers},
-      {"max_marker_angle_deviation_deg", options.max_marker_angle_deviation_deg},
-      {"max_marker_translation_deviation_ratio", options.max_marker_translation_deviation_ratio},
-      {"reprojection_threshold_px", options.reprojection_threshold_px},
-      {"ransac_iterations", options.ransac_iterations},
-      {"ransac_confidence", options.ransac_confidence},
-      {"refine_max_iterations", options.refine_max_iterations}};
+template <typename Archive>
+void Serialize(Archive& a, BoardPoseOptions& c) {
+  a.Enum("method", c.method, kBoardPoseMethodNames, "board pose method");
+  a.Object("detection", c.detection);
+  a.Field("min_markers", c.min_markers);
+  a.Field("reject_outlier_markers", c.reject_outlier_markers);
+  a.Field("max_marker_angle_deviation_deg", c.max_marker_angle_deviation_deg);
+  a.Field("max_marker_translation_deviation_ratio", c.max_marker_translation_deviation_ratio);
+  a.Field("reprojection_threshold_px", c.reprojection_threshold_px);
+  a.Field("ransac_iterations", c.ransac_iterations);
+  a.Field("ransac_confidence", c.ransac_confidence);
+  a.Field("refine_max_iterations", c.refine_max_iterations);
 }
+GRASPOSE_INSTANTIATE_SERIALIZE(BoardPoseOptions);
+
+nlohmann::json ToJson(const BoardPoseOptions& options) { return io::WriteConfig(options); }
 
 BoardPoseOptions BoardPoseOptionsFromJson(const nlohmann::json& json, const std::string& source) {
-  io::JsonFields fields(json, source);
-  BoardPoseOptions options;
-  io::ReadParsedIfPresent(fields, "method", ParseBoardPoseMethod, &options.method);
-  const std::optional<io::JsonFields> detection = fields.OptionalObject("detection");
-  if (detection.has_value()) options.detection = ReadDetectionOptions(*detection);
-  fields.ReadIfPresent("min_markers", &options.min_markers);
-  fields.ReadIfPresent("reject_outlier_markers", &options.reject_outlier_markers);
-  fields.ReadIfPresent("max_marker_angle_deviation_deg", &options.max_marker_angle_deviation_deg);
-  fields.ReadIfPresent("max_marker_translation_deviation_ratio",
-                       &options.max_marker_translation_deviation_ratio);
-  fields.ReadIfPresent("reprojection_threshold_px", &options.reprojection_threshold_px);
-  fields.ReadIfPresent("ransac_iterations", &options.ransac_iterations);
-  fields.ReadIfPresent("ransac_confidence", &options.ransac_confidence);
-  fields.ReadIfPresent("refine_max_iterations", &options.refine_max_iterations);
-  fields.RejectUnknownKeys();
-  io::ValidateConfigFrom(options, source);
-  return options;
+  return io::ReadConfig<BoardPoseOptions>(json, source);
 }
 
 std::vector<MarkerDetection> DetectMarkers(const cv::Mat& image, const BoardConfig& board,

@@ -7,6 +7,7 @@
 #include "graspose/core/enum_names.h"
 #include "graspose/core/error.h"
 #include "graspose/io/bop_dataset.h"
+#include "graspose/io/config_archive.h"
 #include "graspose/io/json_config.h"
 #include "graspose/rigid/capture/capture.h"
 
@@ -144,59 +145,36 @@ void CaptureConfig::ValidateOrThrow() const {
                      "threads (" << threads << ") must be in [0, 256] (0: one per core)");
 }
 
-json ToJson(const CaptureConfig& config) {
-  return {{"board_pose", ToJson(config.board_pose)},
-          {"estimator_fallback", config.estimator_fallback},
-          {"min_markers", config.min_markers},
-          {"max_reprojection_rms_px", config.max_reprojection_rms_px},
-          {"max_pose_jump_m", config.max_pose_jump_m},
-          {"max_pose_jump_deg", config.max_pose_jump_deg},
-          {"min_view_change_deg", config.min_view_change_deg},
-          {"min_distance_change_ratio", config.min_distance_change_ratio},
-          {"image_format", CaptureImageFormatName(config.image_format)},
-          {"jpeg_quality", config.jpeg_quality},
-          {"png_compression", config.png_compression},
-          {"undistort", config.undistort},
-          {"frame_stride", config.frame_stride},
-          {"max_frames", config.max_frames},
-          {"flush_every", config.flush_every},
-          {"obj_id", config.obj_id},
-          {"scene_id", config.scene_id},
-          {"mask_mode", CaptureMaskModeName(config.mask_mode)},
-          {"coverage_azimuth_bins", config.coverage_azimuth_bins},
-          {"coverage_elevation_bins", config.coverage_elevation_bins},
-          {"threads", config.threads}};
+template <typename Archive>
+void Serialize(Archive& a, CaptureConfig& c) {
+  a.Object("board_pose", c.board_pose);
+  a.Field("estimator_fallback", c.estimator_fallback);
+  a.Field("min_markers", c.min_markers);
+  a.Field("max_reprojection_rms_px", c.max_reprojection_rms_px);
+  a.Field("max_pose_jump_m", c.max_pose_jump_m);
+  a.Field("max_pose_jump_deg", c.max_pose_jump_deg);
+  a.Field("min_view_change_deg", c.min_view_change_deg);
+  a.Field("min_distance_change_ratio", c.min_distance_change_ratio);
+  a.Enum("image_format", c.image_format, kImageFormatNames, "image format");
+  a.Field("jpeg_quality", c.jpeg_quality);
+  a.Field("png_compression", c.png_compression);
+  a.Field("undistort", c.undistort);
+  a.Field("frame_stride", c.frame_stride);
+  a.Field("max_frames", c.max_frames);
+  a.Field("flush_every", c.flush_every);
+  a.Field("obj_id", c.obj_id);
+  a.Field("scene_id", c.scene_id);
+  a.Enum("mask_mode", c.mask_mode, kMaskModeNames, "mask mode");
+  a.Field("coverage_azimuth_bins", c.coverage_azimuth_bins);
+  a.Field("coverage_elevation_bins", c.coverage_elevation_bins);
+  a.Field("threads", c.threads);
 }
+GRASPOSE_INSTANTIATE_SERIALIZE(CaptureConfig);
+
+json ToJson(const CaptureConfig& config) { return io::WriteConfig(config); }
 
 CaptureConfig CaptureConfigFromJson(const json& document, const std::string& source) {
-  CaptureConfig config;
-  const io::JsonFields fields(document, source);
-  if (const json* board_pose = fields.Find("board_pose")) {
-    config.board_pose = BoardPoseOptionsFromJson(*board_pose, source + ", field \"board_pose\"");
-  }
-  fields.ReadIfPresent("estimator_fallback", &config.estimator_fallback);
-  fields.ReadIfPresent("min_markers", &config.min_markers);
-  fields.ReadIfPresent("max_reprojection_rms_px", &config.max_reprojection_rms_px);
-  fields.ReadIfPresent("max_pose_jump_m", &config.max_pose_jump_m);
-  fields.ReadIfPresent("max_pose_jump_deg", &config.max_pose_jump_deg);
-  fields.ReadIfPresent("min_view_change_deg", &config.min_view_change_deg);
-  fields.ReadIfPresent("min_distance_change_ratio", &config.min_distance_change_ratio);
-  io::ReadParsedIfPresent(fields, "image_format", ParseCaptureImageFormat, &config.image_format);
-  fields.ReadIfPresent("jpeg_quality", &config.jpeg_quality);
-  fields.ReadIfPresent("png_compression", &config.png_compression);
-  fields.ReadIfPresent("undistort", &config.undistort);
-  fields.ReadIfPresent("frame_stride", &config.frame_stride);
-  fields.ReadIfPresent("max_frames", &config.max_frames);
-  fields.ReadIfPresent("flush_every", &config.flush_every);
-  fields.ReadIfPresent("obj_id", &config.obj_id);
-  fields.ReadIfPresent("scene_id", &config.scene_id);
-  io::ReadParsedIfPresent(fields, "mask_mode", ParseCaptureMaskMode, &config.mask_mode);
-  fields.ReadIfPresent("coverage_azimuth_bins", &config.coverage_azimuth_bins);
-  fields.ReadIfPresent("coverage_elevation_bins", &config.coverage_elevation_bins);
-  fields.ReadIfPresent("threads", &config.threads);
-  fields.RejectUnknownKeys();
-  io::ValidateConfigFrom(config, source);
-  return config;
+  return io::ReadConfig<CaptureConfig>(document, source);
 }
 
 CaptureConfig ReadCaptureConfigFile(const fs::path& path) {

@@ -22,6 +22,7 @@
 #include "graspose/geometry/rotation.h"
 #include "graspose/io/atomic_file.h"
 #include "graspose/io/bop_dataset.h"
+#include "graspose/io/bop_results.h"
 #include "graspose/io/json_config.h"
 #include "graspose/io/ply.h"
 
@@ -39,13 +40,6 @@ constexpr double kBopModelScaleToM = 1e-3;
 constexpr std::array<const char*, 3> kModelFolders = {"models", "models_eval", "models_cad"};
 constexpr const char* kModelsInfoFile = "models_info.json";
 
-// The BOP results CSV columns, in order.
-constexpr std::array<const char*, 7> kCsvColumns = {"scene_id", "im_id", "obj_id", "score",
-                                                    "R",        "t",     "time"};
-constexpr const char* kCsvHeader = "scene_id,im_id,obj_id,score,R,t,time";
-// BOP's "time unknown" value.
-constexpr double kUnknownTime = -1.0;
-
 // ----- numbers as text -----
 
 // The shortest text that reads back to the same double. This is nlohmann's serializer, the one
@@ -58,179 +52,6 @@ std::string NumberText(double value) { return nlohmann::json(value).dump(); }
 std::string CsvNumber(double value) {
   if (std::isinf(value)) return value > 0 ? "inf" : "-inf";
   return NumberText(value);
-}
-
-// ----- the results CSV -----
-
-[[noreturn]] void ThrowFieldError(const std::string& where, std::string_view field,
-                                  const std::string& message) {
-  GRASPOSE_THROW_ARG(where << ": field " << core::Quote(std::string(field)) << ": " << message);
-}
-
-// Checks what both the writer and the reader require of a prediction; `where` names the line.
-void CheckPrediction(const PosePrediction& prediction, const std::string& where) {
-  const std::array<std::pair<const char*, int>, 3> ids = {{{"scene_id", prediction.scene_id},
-                                                           {"im_id", prediction.im_id},
-                                                           {"obj_id", prediction.obj_id}}};
-  for (const auto& [field, id] : ids) {
-    if (id < 0 || id > io::kBopMaxId) {
-      ThrowFieldError(where, field,
-                      std::to_string(id) + " must be in [0, " + std::to_string(io::kBopMaxId) +
-                          "] (BOP ids have 6 digits)");
-    }
-  }
-  if (!std::isfinite(prediction.score)) {
-    ThrowFieldError(where, "score",
-                    "must be a finite number, got " + std::to_string(prediction.score));
-  }
-  const double time_s = prediction.time_s;
-  if (!(std::isfinite(time_s) && (time_s >= 0.0 || time_s == kUnknownTime))) {
-    ThrowFieldError(where, "time",
-                    std::to_string(time_s) + " must be >= 0 (s) or -1 (unknown, BOP's convention)");
-  }
-}
-
-std::string_view Trim(std::string_view text) {
-  const size_t begin = text.find_first_not_of(" \t");
-  if (begin == std::string_view::npos) return {};
-  const size_t end = text.find_last_not_of(" \t");
-  return text.substr(begin, end - begin + 1);
-}
-
-// Splits one CSV line into fields. A field may be quoted ("..."), with "" for a quote inside;
-// whitespace around fields and inside the quotes is dropped.
-std::vector<std::string> SplitCsvLine(std::string_view line, const std::string& where) {
-  std::vector<std::string> fields;
-  size_t position = 0;
-  while (true) {
-    // Skip leading blanks.
-    while (position < line.size() && (line[position] == ' ' || line[position] == '\t')) {
-      ++position;
-    }
-    std::string field;
-    if (position < line.size() && line[position] == '"') {
-      ++position;
-      bool closed = false;
-      while (position < line.size()) {
-        const char c = line[position++];
-        if (c != '"') {
-          field += c;
-        } else if (position < line.size() && line[position] == '"') {
-          field += '"';
-          ++position;
-        } else {
-          closed = true;
-          break;
-        }
-      }
-      GRASPOSE_CHECK_ARG(closed, where << ": field " << fields.size() + 1
-                                       << " has an opening quote but no closing quote");
-      while (position < line.size() && (line[position] == ' ' || line[position] == '\t')) {
-        ++position;
-      }
-      GRASPOSE_CHECK_ARG(
-          position == line.size() || line[position] == ',',
-          where << ": field " << fields.size() + 1 << " has text after its closing quote");
-      field = std::string(Trim(field));
-    } else {
-      const size_t comma = line.find(',', position);
-      const size_t end = comma == std::string_view::npos ? line.size() : comma;
-      field = std::string(Trim(line.substr(position, end - position)));
-      position = end;
-    }
-    fields.push_back(std::move(field));
-    if (position >= line.size()) break;
-    ++position;  // the comma
-  }
-  return fields;
-}
-
-// The whole of `text` as an int, or nullopt.
-std::optional<int> ParseInt(std::string_view text) {
-  int value = 0;
-  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
-  if (text.empty() || error != std::errc() || end != text.data() + text.size()) return std::nullopt;
-  return value;
-}
-
-// The whole of `text` as a finite double, or nullopt.
-std::optional<double> ParseFiniteDouble(std::string_view text) {
-  double value = 0.0;
-  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
-  if (text.empty() || error != std::errc() || end != text.data() + text.size() ||
-      !std::isfinite(value)) {
-    return std::nullopt;
-  }
-  return value;
-}
-
-int ReadIdField(const std::string& text, const std::string& where, const char* field) {
-  const std::optional<int> value = ParseInt(text);
-  if (!value.has_value()) {
-    ThrowFieldError(where, field, "expected an integer, got " + core::Quote(text));
-  }
-  return *value;
-}
-
-double ReadNumberField(const std::string& text, const std::string& where, const char* field) {
-  const std::optional<double> value = ParseFiniteDouble(text);
-  if (!value.has_value()) {
-    ThrowFieldError(where, field, "expected a finite number, got " + core::Quote(text));
-  }
-  return *value;
-}
-
-// `count` whitespace-separated finite numbers.
-std::vector<double> ReadNumberList(const std::string& text, size_t count, const std::string& where,
-                                   const char* field) {
-  std::vector<std::string> tokens;
-  std::istringstream stream(text);
-  for (std::string token; stream >> token;) tokens.push_back(token);
-  if (tokens.size() != count) {
-    ThrowFieldError(where, field,
-                    "expected " + std::to_string(count) + " space-separated numbers, got " +
-                        std::to_string(tokens.size()) + " (" + core::Quote(text) + ")");
-  }
-  std::vector<double> values;
-  for (size_t i = 0; i < tokens.size(); ++i) {
-    const std::optional<double> value = ParseFiniteDouble(tokens[i]);
-    if (!value.has_value()) {
-      ThrowFieldError(where, field,
-                      "entry " + std::to_string(i) + ": expected a finite number, got " +
-                          core::Quote(tokens[i]));
-    }
-    values.push_back(*value);
-  }
-  return values;
-}
-
-PosePrediction ParsePredictionLine(const std::vector<std::string>& fields,
-                                   const std::string& where) {
-  PosePrediction prediction;
-  prediction.scene_id = ReadIdField(fields[0], where, "scene_id");
-  prediction.im_id = ReadIdField(fields[1], where, "im_id");
-  prediction.obj_id = ReadIdField(fields[2], where, "obj_id");
-  prediction.score = ReadNumberField(fields[3], where, "score");
-  const std::vector<double> r = ReadNumberList(fields[4], 9, where, "R");
-  const std::vector<double> t_mm = ReadNumberList(fields[5], 3, where, "t");
-  prediction.time_s = ReadNumberField(fields[6], where, "time");
-  Eigen::Matrix3d R;
-  R << r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8];
-  const double deviation = geometry::RotationDeviation(R);
-  if (!(deviation <= io::kBopMaxRotationDeviation)) {
-    std::ostringstream message;
-    message << "is not a rotation matrix: its deviation from SO(3) (max |R^T R - I|, |det R - 1|) "
-               "is "
-            << deviation << ", more than " << io::kBopMaxRotationDeviation
-            << " (9 numbers, row-major, expected)";
-    ThrowFieldError(where, "R", message.str());
-  }
-  const Eigen::Vector3d t(t_mm[0], t_mm[1], t_mm[2]);
-  // Divided (not multiplied by 1e-3), as io/bop_dataset.cpp does, so 10.5 mm reads as the
-  // double nearest 0.0105 m.
-  prediction.X_CO = geometry::RigidTransform::FromProjectedRotation(R, t / kMillimetresPerMetre);
-  CheckPrediction(prediction, where);
-  return prediction;
 }
 
 // ----- evaluation -----
@@ -304,7 +125,7 @@ bool InFrontOfCamera(const geometry::RigidTransform& X_CO, const Eigen::Matrix3X
   return (X_CO.TransformPoints(points_O).row(2).array() > 0.0).all();
 }
 
-InstancePoseEval EvaluateMatch(const PosePrediction& prediction, const io::BopGtEntry& gt,
+InstancePoseEval EvaluateMatch(const io::PosePrediction& prediction, const io::BopGtEntry& gt,
                                const ObjectModel& model, const Eigen::Matrix3d& K,
                                const PoseEvalConfig& config) {
   const geometry::RigidTransform& X_est = prediction.X_CO;
@@ -381,7 +202,7 @@ struct RowTotals {
 // All the object's instances take part, also those below min_visib_fract: as in bop_toolkit, an
 // estimate of a barely visible instance is matched to it (and then neither rewarded nor
 // penalised) rather than stealing a visible instance of the same object.
-std::map<int, size_t> MatchGreedily(const std::vector<PosePrediction>& predictions,
+std::map<int, size_t> MatchGreedily(const std::vector<io::PosePrediction>& predictions,
                                     std::vector<size_t> candidates, const io::BopImageEntry& image,
                                     int obj_id) {
   std::stable_sort(candidates.begin(), candidates.end(), [&predictions](size_t a, size_t b) {
@@ -450,69 +271,6 @@ using core::Percent;
 
 }  // namespace
 
-// ----- results CSV -----
-
-void WriteBopResultsCsv(const fs::path& path, const std::vector<PosePrediction>& predictions) {
-  std::string text = std::string(kCsvHeader) + "\n";
-  for (size_t i = 0; i < predictions.size(); ++i) {
-    const PosePrediction& prediction = predictions[i];
-    const std::string where = "cannot write BOP results " + core::Quote(path.string()) + ", line " +
-                              std::to_string(i + 2) + " (prediction " + std::to_string(i) + ")";
-    CheckPrediction(prediction, where);
-    const Eigen::Matrix3d& R = prediction.X_CO.rotation();
-    const Eigen::Vector3d t_mm = prediction.X_CO.translation() * kMillimetresPerMetre;
-    if (!t_mm.allFinite()) ThrowFieldError(where, "t", "is not finite in millimetres");
-    std::string line = std::to_string(prediction.scene_id) + "," +
-                       std::to_string(prediction.im_id) + "," + std::to_string(prediction.obj_id) +
-                       "," + NumberText(prediction.score) + ",";
-    for (int r = 0; r < 3; ++r) {
-      for (int c = 0; c < 3; ++c) line += NumberText(R(r, c)) + (r == 2 && c == 2 ? "," : " ");
-    }
-    for (int k = 0; k < 3; ++k) line += NumberText(t_mm[k]) + (k == 2 ? "," : " ");
-    line += NumberText(prediction.time_s);
-    text += line + "\n";
-  }
-  io::WriteFileAtomically(path, text);
-}
-
-std::vector<PosePrediction> ReadBopResultsCsv(const fs::path& path) {
-  const std::string text = io::ReadFileToString(path);
-  const std::string file = "BOP results " + core::Quote(path.string());
-  std::vector<PosePrediction> predictions;
-  bool header_seen = false;
-  size_t line_number = 0;
-  // A UTF-8 byte order mark (spreadsheets write one) is not part of the header.
-  const std::string_view kByteOrderMark = "\xEF\xBB\xBF";
-  const size_t first =
-      text.compare(0, kByteOrderMark.size(), kByteOrderMark) == 0 ? kByteOrderMark.size() : 0;
-  for (size_t start = first; start < text.size();) {
-    size_t end = text.find('\n', start);
-    if (end == std::string::npos) end = text.size();
-    std::string_view line(text.data() + start, end - start);
-    start = end + 1;
-    ++line_number;
-    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-    if (Trim(line).empty()) continue;
-    const std::string where = file + ", line " + std::to_string(line_number);
-    const std::vector<std::string> fields = SplitCsvLine(line, where);
-    if (!header_seen) {
-      const bool is_header =
-          std::equal(fields.begin(), fields.end(), kCsvColumns.begin(), kCsvColumns.end());
-      GRASPOSE_CHECK_ARG(is_header, where << ": expected the header " << core::Quote(kCsvHeader)
-                                          << ", got " << core::Quote(std::string(line)));
-      header_seen = true;
-      continue;
-    }
-    GRASPOSE_CHECK_ARG(fields.size() == kCsvColumns.size(),
-                       where << ": expected " << kCsvColumns.size() << " fields (" << kCsvHeader
-                             << "), got " << fields.size());
-    predictions.push_back(ParsePredictionLine(fields, where));
-  }
-  GRASPOSE_CHECK_ARG(
-      header_seen, file << ": the file is empty; expected the header " << core::Quote(kCsvHeader));
-  return predictions;
-}
-
 // ----- evaluation -----
 
 void PoseEvalConfig::ValidateOrThrow() const {
@@ -536,7 +294,7 @@ void PoseEvalConfig::ValidateOrThrow() const {
 }
 
 PoseEvalResult EvaluatePoses(const fs::path& split_dir,
-                             const std::vector<PosePrediction>& predictions,
+                             const std::vector<io::PosePrediction>& predictions,
                              const PoseEvalConfig& config) {
   config.ValidateOrThrow();
   const std::string split_name = "BOP split " + core::Quote(split_dir.string());
@@ -586,7 +344,7 @@ PoseEvalResult EvaluatePoses(const fs::path& split_dir,
   // Predictions by (scene, image, object).
   std::map<std::tuple<int, int, int>, std::vector<size_t>> by_image_object;
   for (size_t i = 0; i < predictions.size(); ++i) {
-    const PosePrediction& p = predictions[i];
+    const io::PosePrediction& p = predictions[i];
     by_image_object[{p.scene_id, p.im_id, p.obj_id}].push_back(i);
   }
 
@@ -653,7 +411,7 @@ PoseEvalResult EvaluatePoses(const fs::path& split_dir,
   // bop_toolkit wants one time per image; should the estimates of an image disagree, the
   // image took at least the longest of them.
   std::map<std::pair<int, int>, double> image_times;
-  for (const PosePrediction& p : predictions) {
+  for (const io::PosePrediction& p : predictions) {
     if (p.time_s < 0.0) continue;
     const auto [it, inserted] = image_times.emplace(std::make_pair(p.scene_id, p.im_id), p.time_s);
     if (!inserted) it->second = std::max(it->second, p.time_s);

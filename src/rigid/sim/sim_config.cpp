@@ -8,6 +8,7 @@
 
 #include "graspose/core/enum_names.h"
 #include "graspose/core/error.h"
+#include "graspose/io/config_archive.h"
 #include "graspose/io/json_config.h"
 
 namespace graspose::rigid {
@@ -131,83 +132,49 @@ void SimCaptureConfig::ValidateOrThrow() const {
                      "session would write no images");
 }
 
-nlohmann::json ToJson(const SimCaptureConfig& config) {
-  return {{"frames", config.frames},
-          {"width_px", config.width_px},
-          {"height_px", config.height_px},
-          {"fov_y_deg", config.fov_y_deg},
-          {"fps", config.fps},
-          {"seed", config.seed},
-          {"mode", SimCaptureModeName(config.mode)},
-          {"distance_range_m", config.distance_range_m},
-          {"elevation_range_deg", config.elevation_range_deg},
-          {"loops", config.loops},
-          {"elevation_cycles", config.elevation_cycles},
-          {"distance_cycles", config.distance_cycles},
-          {"turntable_azimuth_range_deg", config.turntable_azimuth_range_deg},
-          {"target_wander_m", config.target_wander_m},
-          {"roll_deg", config.roll_deg},
-          {"shake_position_mm", config.shake_position_mm},
-          {"shake_rotation_deg", config.shake_rotation_deg},
-          {"shake_frequency_range_hz", config.shake_frequency_range_hz},
-          {"look_away_fraction", config.look_away_fraction},
-          {"look_away_distance_m", config.look_away_distance_m},
-          {"light_elevation_range_deg", config.light_elevation_range_deg},
-          {"light_intensity_range", config.light_intensity_range},
-          {"light_temperature_range_k", config.light_temperature_range_k},
-          {"ambient_range", config.ambient_range},
-          {"shadows", config.shadows},
-          {"vary_table", config.vary_table},
-          {"board_texture_px_per_m", config.board_texture_px_per_m},
-          {"board_margin_m", config.board_margin_m},
-          {"board_specular", config.board_specular},
-          {"noise_stddev", config.noise_stddev},
-          {"multisamples", config.multisamples},
-          {"frame_format", SimFrameFormatName(config.frame_format)},
-          {"video_file", config.video_file},
-          {"write_ground_truth_rgb", config.write_ground_truth_rgb}};
+template <typename Archive>
+void Serialize(Archive& a, SimCaptureConfig& c) {
+  a.Field("frames", c.frames);
+  a.Field("width_px", c.width_px);
+  a.Field("height_px", c.height_px);
+  a.Field("fov_y_deg", c.fov_y_deg);
+  a.Field("fps", c.fps);
+  a.Field("seed", c.seed);
+  a.Enum("mode", c.mode, kSimCaptureModeNames, "sim-capture mode");
+  a.Field("distance_range_m", c.distance_range_m);
+  a.Field("elevation_range_deg", c.elevation_range_deg);
+  a.Field("loops", c.loops);
+  a.Field("elevation_cycles", c.elevation_cycles);
+  a.Field("distance_cycles", c.distance_cycles);
+  a.Field("turntable_azimuth_range_deg", c.turntable_azimuth_range_deg);
+  a.Field("target_wander_m", c.target_wander_m);
+  a.Field("roll_deg", c.roll_deg);
+  a.Field("shake_position_mm", c.shake_position_mm);
+  a.Field("shake_rotation_deg", c.shake_rotation_deg);
+  a.Field("shake_frequency_range_hz", c.shake_frequency_range_hz);
+  a.Field("look_away_fraction", c.look_away_fraction);
+  a.Field("look_away_distance_m", c.look_away_distance_m);
+  a.Field("light_elevation_range_deg", c.light_elevation_range_deg);
+  a.Field("light_intensity_range", c.light_intensity_range);
+  a.Field("light_temperature_range_k", c.light_temperature_range_k);
+  a.Field("ambient_range", c.ambient_range);
+  a.Field("shadows", c.shadows);
+  a.Field("vary_table", c.vary_table);
+  a.Field("board_texture_px_per_m", c.board_texture_px_per_m);
+  a.Field("board_margin_m", c.board_margin_m);
+  a.Field("board_specular", c.board_specular);
+  a.Field("noise_stddev", c.noise_stddev);
+  a.Field("multisamples", c.multisamples);
+  a.Enum("frame_format", c.frame_format, kSimFrameFormatNames, "frame format");
+  a.Field("video_file", c.video_file);
+  a.Field("write_ground_truth_rgb", c.write_ground_truth_rgb);
 }
+GRASPOSE_INSTANTIATE_SERIALIZE(SimCaptureConfig);
+
+nlohmann::json ToJson(const SimCaptureConfig& config) { return io::WriteConfig(config); }
 
 SimCaptureConfig SimCaptureConfigFromJson(const nlohmann::json& json, const std::string& source) {
-  SimCaptureConfig config;
-  io::JsonFields fields(json, source);
-  fields.ReadIfPresent("frames", &config.frames);
-  fields.ReadIfPresent("width_px", &config.width_px);
-  fields.ReadIfPresent("height_px", &config.height_px);
-  fields.ReadIfPresent("fov_y_deg", &config.fov_y_deg);
-  fields.ReadIfPresent("fps", &config.fps);
-  fields.ReadIfPresent("seed", &config.seed);
-  io::ReadParsedIfPresent(fields, "mode", ParseSimCaptureMode, &config.mode);
-  fields.ReadIfPresent("distance_range_m", &config.distance_range_m);
-  fields.ReadIfPresent("elevation_range_deg", &config.elevation_range_deg);
-  fields.ReadIfPresent("loops", &config.loops);
-  fields.ReadIfPresent("elevation_cycles", &config.elevation_cycles);
-  fields.ReadIfPresent("distance_cycles", &config.distance_cycles);
-  fields.ReadIfPresent("turntable_azimuth_range_deg", &config.turntable_azimuth_range_deg);
-  fields.ReadIfPresent("target_wander_m", &config.target_wander_m);
-  fields.ReadIfPresent("roll_deg", &config.roll_deg);
-  fields.ReadIfPresent("shake_position_mm", &config.shake_position_mm);
-  fields.ReadIfPresent("shake_rotation_deg", &config.shake_rotation_deg);
-  fields.ReadIfPresent("shake_frequency_range_hz", &config.shake_frequency_range_hz);
-  fields.ReadIfPresent("look_away_fraction", &config.look_away_fraction);
-  fields.ReadIfPresent("look_away_distance_m", &config.look_away_distance_m);
-  fields.ReadIfPresent("light_elevation_range_deg", &config.light_elevation_range_deg);
-  fields.ReadIfPresent("light_intensity_range", &config.light_intensity_range);
-  fields.ReadIfPresent("light_temperature_range_k", &config.light_temperature_range_k);
-  fields.ReadIfPresent("ambient_range", &config.ambient_range);
-  fields.ReadIfPresent("shadows", &config.shadows);
-  fields.ReadIfPresent("vary_table", &config.vary_table);
-  fields.ReadIfPresent("board_texture_px_per_m", &config.board_texture_px_per_m);
-  fields.ReadIfPresent("board_margin_m", &config.board_margin_m);
-  fields.ReadIfPresent("board_specular", &config.board_specular);
-  fields.ReadIfPresent("noise_stddev", &config.noise_stddev);
-  fields.ReadIfPresent("multisamples", &config.multisamples);
-  io::ReadParsedIfPresent(fields, "frame_format", ParseSimFrameFormat, &config.frame_format);
-  fields.ReadIfPresent("video_file", &config.video_file);
-  fields.ReadIfPresent("write_ground_truth_rgb", &config.write_ground_truth_rgb);
-  fields.RejectUnknownKeys();
-  io::ValidateConfigFrom(config, source);
-  return config;
+  return io::ReadConfig<SimCaptureConfig>(json, source);
 }
 
 }  // namespace graspose::rigid

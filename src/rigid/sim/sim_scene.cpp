@@ -23,6 +23,8 @@
 #include "graspose/sim/camera_view.h"
 #include "graspose/sim/mjcf_text.h"
 #include "graspose/sim/renderer.h"
+#include "graspose/sim/scene_builder.h"
+#include "graspose/sim/studio.h"
 #include "graspose/sim/world.h"
 
 namespace graspose::rigid {
@@ -57,9 +59,6 @@ constexpr double kSlowDriftMinHz = 0.05;
 constexpr double kSlowDriftMaxHz = 0.3;
 // A glance away lasts this long (s), a raised-cosine pan there and back.
 constexpr double kGlanceDuration_s = 1.5;
-// The share of a light's colour tint left after the camera's automatic white balance (webcams
-// and phones keep a slight warm or cool cast).
-constexpr double kWhiteBalanceKeptTint = 0.35;
 // The fill light's intensity relative to the key light.
 constexpr double kFillLightRatio = 0.3;
 // Geom group of the object (drawn alone for the full silhouette).
@@ -77,34 +76,12 @@ constexpr const char* kBoardPlaneGeom = "board_plane";
 // ---------------------------------------------------------------------------------------------
 // Small helpers
 
-std::string Vec(const Eigen::Vector3d& v) { return sim::MjcfNumbers({v.x(), v.y(), v.z()}); }
-
 geometry::RigidTransform RotationZ(double angle_rad, const Eigen::Vector3d& p) {
   return geometry::RigidTransform::FromRvecTvec(Eigen::Vector3d(0.0, 0.0, angle_rad), p);
 }
 
-// An approximation of a black body's colour at temperature_k (1000-40000 K), as linear RGB in
-// [0, 1] with the largest channel 1 (fits of Planck's law by Tanner Helland, 2012).
-Eigen::Vector3d ColourOfTemperature(double temperature_k) {
-  const double t = temperature_k / 100.0;
-  double r = 255.0, g = 0.0, b = 255.0;
-  if (t > 66.0) {
-    r = 329.698727446 * std::pow(t - 60.0, -0.1332047592);
-    g = 288.1221695283 * std::pow(t - 60.0, -0.0755148492);
-  } else {
-    g = 99.4708025861 * std::log(t) - 161.1195681661;
-  }
-  if (t < 66.0) b = t <= 19.0 ? 0.0 : 138.5177312231 * std::log(t - 10.0) - 305.0447927307;
-  Eigen::Vector3d rgb = Eigen::Vector3d(r, g, b).cwiseMax(0.0).cwiseMin(255.0) / 255.0;
-  return rgb / rgb.maxCoeff();
-}
-
 double Lerp(const std::array<double, 2>& range, double fraction) {
   return range[0] + (range[1] - range[0]) * fraction;
-}
-
-double Draw(core::Rng& rng, const std::array<double, 2>& range) {
-  return range[0] == range[1] ? range[0] : rng.Uniform(range[0], range[1]);
 }
 
 // A smooth random signal in [-1, 1]: a normalised sum of sines.
@@ -200,40 +177,13 @@ PathParameters DrawPath(const SimCaptureConfig& config, core::Rng rng) {
 double Bump(double u) { return std::abs(u) >= 0.5 ? 0.0 : 0.5 * (1.0 + std::cos(2.0 * kPi * u)); }
 
 SimSessionAppearance DrawAppearance(const SimCaptureConfig& config, core::Rng rng) {
-  SimSessionAppearance look;
-  const double key_azimuth = rng.Uniform(0.0, 2.0 * kPi);
-  const double key_elevation = Draw(rng, config.light_elevation_range_deg) * kDegToRad;
-  look.key_light_direction_W =
-      -Eigen::Vector3d(std::cos(key_elevation) * std::cos(key_azimuth),
-                       std::cos(key_elevation) * std::sin(key_azimuth), std::sin(key_elevation));
-  // The fill light comes from the other side, fairly high.
-  const double fill_azimuth = key_azimuth + kPi + rng.Uniform(-0.5, 0.5);
-  const double fill_elevation = rng.Uniform(45.0, 75.0) * kDegToRad;
-  look.fill_light_direction_W =
-      -Eigen::Vector3d(std::cos(fill_elevation) * std::cos(fill_azimuth),
-                       std::cos(fill_elevation) * std::sin(fill_azimuth), std::sin(fill_elevation));
-  look.light_intensity = Draw(rng, config.light_intensity_range);
-  look.light_temperature_k = Draw(rng, config.light_temperature_range_k);
-  look.ambient = Draw(rng, config.ambient_range);
-
-  // Tables seen in labs and homes: wood, light wood, white, grey, dark, a green cutting mat.
-  static const std::array<Eigen::Vector3d, 6> kTableColours = {
-      Eigen::Vector3d(0.55, 0.38, 0.22), Eigen::Vector3d(0.76, 0.61, 0.42),
-      Eigen::Vector3d(0.86, 0.86, 0.84), Eigen::Vector3d(0.45, 0.46, 0.48),
-      Eigen::Vector3d(0.17, 0.17, 0.19), Eigen::Vector3d(0.20, 0.40, 0.30)};
-  static const std::array<const char*, 3> kPatterns = {"plain", "speckled", "checkered"};
-  if (config.vary_table) {
-    const Eigen::Vector3d base = kTableColours[rng.UniformInt(0, kTableColours.size() - 1)];
-    const Eigen::Vector3d jitter(rng.Uniform(-0.05, 0.05), rng.Uniform(-0.05, 0.05),
-                                 rng.Uniform(-0.05, 0.05));
-    look.table_rgb = (base + jitter).cwiseMax(0.0).cwiseMin(1.0);
-    look.table_pattern = kPatterns[rng.UniformInt(0, kPatterns.size() - 1)];
-  }
-  const double sky_level = rng.Uniform(0.45, 0.8);
-  look.sky_top_rgb = Eigen::Vector3d(sky_level * rng.Uniform(0.9, 1.0),
-                                     sky_level * rng.Uniform(0.9, 1.0), sky_level);
-  look.sky_bottom_rgb = 0.4 * look.sky_top_rgb;
-  return look;
+  sim::StudioLookRanges ranges;
+  ranges.light_elevation_range_deg = config.light_elevation_range_deg;
+  ranges.light_intensity_range = config.light_intensity_range;
+  ranges.light_temperature_range_k = config.light_temperature_range_k;
+  ranges.ambient_range = config.ambient_range;
+  ranges.vary_table = config.vary_table;
+  return sim::DrawStudioLook(ranges, std::move(rng));
 }
 
 // Binary little-endian STL of a mesh (MuJoCo 2.2 reads STL; vertices already in metres).
@@ -267,11 +217,6 @@ std::vector<unsigned char> EncodeBinaryStl(const io::Mesh& mesh) {
   return bytes;
 }
 
-std::string Rgba(const Eigen::Vector4d& rgba) {
-  return sim::MjcfNumbers({rgba[0], rgba[1], rgba[2], rgba[3]});
-}
-
-std::string Rgb(const Eigen::Vector3d& rgb) { return Vec(rgb); }
 // The tight pixel box of a mask (cv::boundingRect: width counts the pixels), shifted by
 // `offset`, or BOP's [-1, -1, -1, -1] for an empty mask.
 io::BopBoxPx MaskBox(const cv::Mat& mask, const cv::Point& offset) {
@@ -326,117 +271,81 @@ struct SimCaptureSceneState {
 namespace {
 
 std::string BuildMjcf(const internal::SimCaptureSceneState& s, const Eigen::Vector2d& plane_half) {
-  const SimSessionAppearance& look = s.appearance;
-  // A camera's automatic white balance removes most of a light's tint.
-  const Eigen::Vector3d tint = ColourOfTemperature(look.light_temperature_k);
-  const Eigen::Vector3d balanced =
-      kWhiteBalanceKeptTint * tint + (1.0 - kWhiteBalanceKeptTint) * Eigen::Vector3d::Ones();
-  const Eigen::Vector3d light_rgb = balanced / balanced.maxCoeff();
-  const Eigen::Vector3d key = look.light_intensity * light_rgb;
-  const Eigen::Vector3d fill = kFillLightRatio * key;
   const bool turntable = s.config.mode == SimCaptureMode::kTurntable;
-  const Eigen::Vector3d board_centre(0.0, 0.0, s.surface_z_m);
+  sim::SceneBuilder scene("graspose_sim_capture");
+  scene.compiler().Set("angle", "radian");
+  sim::StudioOptions studio;
+  studio.centre_W = Eigen::Vector3d(0.0, 0.0, s.surface_z_m);
+  studio.shadows = s.config.shadows;
+  studio.table_top_z_m = kSimTableTopZ_m;
+  studio.table_half_x_m = kTableHalfX_m;
+  studio.table_half_y_m = kTableHalfY_m;
+  studio.table_half_thickness_m = kTableHalfThickness_m;
+  studio.fill_ratio = kFillLightRatio;
+  sim::AddStudio(scene, s.appearance, studio);
+  // Nothing collides: the camera path is scripted and the board is a mocap body.
+  scene.defaults().Add("geom").Set("contype", "0").Set("conaffinity", "0");
 
-  std::ostringstream xml;
-  xml << "<mujoco model=\"graspose_sim_capture\">\n"
-      << "  <compiler angle=\"radian\"/>\n"
-      // Only the extent matters here: directional shadows cover +-extent around the light.
-      << "  <statistic extent=\"0.5\" center=\"" << Vec(board_centre) << "\"/>\n"
-      << "  <visual>\n"
-      << "    <headlight active=\"1\" ambient=\"" << Rgb(Eigen::Vector3d::Constant(look.ambient))
-      << "\" diffuse=\"0.05 0.05 0.05\" specular=\"0 0 0\"/>\n"
-      << "    <quality shadowsize=\"2048\"/>\n"
-      << "  </visual>\n"
-      << "  <default>\n"
-      << "    <geom contype=\"0\" conaffinity=\"0\"/>\n"
-      << "  </default>\n"
-      << "  <asset>\n"
-      << "    <texture name=\"sky\" type=\"skybox\" builtin=\"gradient\" rgb1=\""
-      << Rgb(look.sky_top_rgb) << "\" rgb2=\"" << Rgb(look.sky_bottom_rgb)
-      << "\" width=\"256\" height=\"256\"/>\n"
-      << "    <texture name=\"floor\" type=\"2d\" builtin=\"checker\" rgb1=\"0.42 0.42 0.40\" "
-         "rgb2=\"0.34 0.34 0.33\" width=\"256\" height=\"256\"/>\n"
-      << "    <material name=\"floor\" texture=\"floor\" texrepeat=\"12 12\" specular=\"0.1\"/>\n";
-  const Eigen::Vector3d& table = look.table_rgb;
-  if (look.table_pattern == "speckled") {
-    xml << "    <texture name=\"table\" type=\"2d\" builtin=\"flat\" rgb1=\"" << Rgb(table)
-        << "\" mark=\"random\" random=\"0.3\" markrgb=\"" << Rgb(0.75 * table)
-        << "\" width=\"512\" height=\"512\"/>\n"
-        << "    <material name=\"table\" texture=\"table\" texrepeat=\"4 3\" specular=\"0.15\"/>\n";
-  } else if (look.table_pattern == "checkered") {
-    xml << "    <texture name=\"table\" type=\"2d\" builtin=\"checker\" rgb1=\"" << Rgb(table)
-        << "\" rgb2=\"" << Rgb(0.7 * table) << "\" width=\"64\" height=\"64\"/>\n"
-        << "    <material name=\"table\" texture=\"table\" texrepeat=\"16 10\" "
-           "specular=\"0.15\"/>\n";
-  } else {
-    xml << "    <material name=\"table\" rgba=\"" << Rgb(table) << " 1\" specular=\"0.15\"/>\n";
-  }
-  xml << "    <texture name=\"board\" type=\"2d\" file=\"" << kBoardTextureFile << "\"/>\n"
-      << "    <material name=\"board\" texture=\"board\" texrepeat=\"1 1\" specular=\""
-      << sim::MjcfNumbers({s.config.board_specular}) << "\" shininess=\"0.2\"/>\n"
-      << "    <material name=\"foam\" rgba=\"0.95 0.95 0.94 1\" specular=\"0.02\"/>\n";
-  if (s.object.mesh) xml << "    <mesh name=\"object_mesh\" file=\"" << kMeshFile << "\"/>\n";
-  xml << "  </asset>\n"
-      << "  <worldbody>\n";
-  // Directional lights: the position only centres the shadow map.
-  xml << "    <light name=\"key\" directional=\"true\" pos=\""
-      << Vec(board_centre - 2.0 * look.key_light_direction_W) << "\" dir=\""
-      << Vec(look.key_light_direction_W) << "\" diffuse=\"" << Rgb(key) << "\" specular=\""
-      << Rgb(0.3 * key) << "\" castshadow=\"" << (s.config.shadows ? "true" : "false") << "\"/>\n"
-      << "    <light name=\"fill\" directional=\"true\" pos=\""
-      << Vec(board_centre - 2.0 * look.fill_light_direction_W) << "\" dir=\""
-      << Vec(look.fill_light_direction_W) << "\" diffuse=\"" << Rgb(fill)
-      << "\" specular=\"0 0 0\" castshadow=\"false\"/>\n"
-      << "    <geom name=\"floor\" type=\"plane\" size=\"6 6 0.1\" material=\"floor\"/>\n"
-      << "    <body name=\"table\">\n"
-      << "      <geom name=\"table_top\" type=\"box\" material=\"table\" pos=\""
-      << sim::MjcfNumbers({0.0, 0.0, kSimTableTopZ_m - kTableHalfThickness_m}) << "\" size=\""
-      << sim::MjcfNumbers({kTableHalfX_m, kTableHalfY_m, kTableHalfThickness_m}) << "\"/>\n";
-  const double leg_half_length = 0.5 * (kSimTableTopZ_m - 2.0 * kTableHalfThickness_m);
-  int leg = 0;
-  for (double sx : {-1.0, 1.0}) {
-    for (double sy : {-1.0, 1.0}) {
-      xml << "      <geom name=\"table_leg_" << leg++
-          << "\" type=\"cylinder\" rgba=\"0.3 0.3 0.3 1\" pos=\""
-          << sim::MjcfNumbers(
-                 {sx * (kTableHalfX_m - 0.06), sy * (kTableHalfY_m - 0.06), leg_half_length})
-          << "\" size=\"" << sim::MjcfNumbers({0.025, leg_half_length}) << "\"/>\n";
-    }
-  }
-  xml << "    </body>\n";
+  sim::MjcfElement& asset = scene.asset();
+  asset.Add("texture").Set("name", "board").Set("type", "2d").Set("file", kBoardTextureFile);
+  asset.Add("material")
+      .Set("name", "board")
+      .Set("texture", "board")
+      .Set("texrepeat", "1 1")
+      .Set("specular", s.config.board_specular)
+      .Set("shininess", "0.2");
+  asset.Add("material").Set("name", "foam").Set("rgba", "0.95 0.95 0.94 1").Set("specular", "0.02");
+  if (s.object.mesh) asset.Add("mesh").Set("name", "object_mesh").Set("file", kMeshFile);
 
   // The board body: turntable plate (turntable mode), foam board, printed plane, object.
-  xml << "    <body name=\"" << kBoardBody << "\" mocap=\"true\" "
-      << sim::MjcfPoseAttributes(s.X_WP(0.0)) << ">\n";
+  sim::MjcfElement& board = scene.worldbody()
+                                .Add("body")
+                                .Set("name", kBoardBody)
+                                .SetBool("mocap", true)
+                                .SetPose(s.X_WP(0.0));
   if (turntable) {
     const double radius = 0.4 * 2.0 * plane_half.norm();
-    xml << "      <geom name=\"turntable\" type=\"cylinder\" rgba=\"0.25 0.25 0.27 1\" pos=\""
-        << sim::MjcfNumbers({0.0, 0.0, -kSimBoardThickness_m - 0.5 * kSimTurntableHeight_m})
-        << "\" size=\"" << sim::MjcfNumbers({radius, 0.5 * kSimTurntableHeight_m}) << "\"/>\n";
+    board.Add("geom")
+        .Set("name", "turntable")
+        .Set("type", "cylinder")
+        .Set("rgba", "0.25 0.25 0.27 1")
+        .Set("pos", {0.0, 0.0, -kSimBoardThickness_m - 0.5 * kSimTurntableHeight_m})
+        .Set("size", {radius, 0.5 * kSimTurntableHeight_m});
   }
   const double foam_half = 0.5 * (kSimBoardThickness_m - kPrintGap_m);
-  xml << "      <geom name=\"board_foam\" type=\"box\" material=\"foam\" pos=\""
-      << sim::MjcfNumbers({0.0, 0.0, -kPrintGap_m - foam_half}) << "\" size=\""
-      << sim::MjcfNumbers({plane_half.x(), plane_half.y(), foam_half}) << "\"/>\n"
-      << "      <geom name=\"" << kBoardPlaneGeom << "\" type=\"plane\" material=\"board\" size=\""
-      << sim::MjcfNumbers({plane_half.x(), plane_half.y(), 0.01}) << "\"/>\n";
+  board.Add("geom")
+      .Set("name", "board_foam")
+      .Set("type", "box")
+      .Set("material", "foam")
+      .Set("pos", {0.0, 0.0, -kPrintGap_m - foam_half})
+      .Set("size", {plane_half.x(), plane_half.y(), foam_half});
+  board.Add("geom")
+      .Set("name", kBoardPlaneGeom)
+      .Set("type", "plane")
+      .Set("material", "board")
+      .Set("size", {plane_half.x(), plane_half.y(), 0.01});
   const geometry::RigidTransform X_PO = s.X_PB * s.X_BO;
   if (s.object.mesh) {
-    xml << "      <geom name=\"object_0\" type=\"mesh\" mesh=\"object_mesh\" group=\""
-        << kObjectGeomGroup << "\" rgba=\"" << Rgba(s.object.mesh_rgba) << "\" "
-        << sim::MjcfPoseAttributes(X_PO) << "/>\n";
+    board.Add("geom")
+        .Set("name", "object_0")
+        .Set("type", "mesh")
+        .Set("mesh", "object_mesh")
+        .Set("group", kObjectGeomGroup)
+        .Set("rgba", s.object.mesh_rgba)
+        .SetPose(X_PO);
   } else {
     for (size_t i = 0; i < s.object.geoms.size(); ++i) {
       const SimGeom& geom = s.object.geoms[i];
-      xml << "      <geom name=\"object_" << i << "\" type=\"" << SimGeomShapeName(geom.shape)
-          << "\" group=\"" << kObjectGeomGroup << "\" size=\"" << Vec(geom.size_m) << "\" rgba=\""
-          << Rgba(geom.rgba) << "\" " << sim::MjcfPoseAttributes(X_PO * geom.X_OG) << "/>\n";
+      board.Add("geom")
+          .Set("name", "object_" + std::to_string(i))
+          .Set("type", SimGeomShapeName(geom.shape))
+          .Set("group", kObjectGeomGroup)
+          .Set("size", geom.size_m)
+          .Set("rgba", geom.rgba)
+          .SetPose(X_PO * geom.X_OG);
     }
   }
-  xml << "    </body>\n"
-      << "  </worldbody>\n"
-      << "</mujoco>\n";
-  return xml.str();
+  return scene.ToXml();
 }
 
 }  // namespace
@@ -719,13 +628,7 @@ SimFrame SimCaptureScene::Render(const SimFramePose& pose) {
     core::Rng noise_rng = core::Rng(static_cast<uint64_t>(s.config.seed))
                               .Fork(kNoiseStream)
                               .Fork(static_cast<uint64_t>(pose.frame + 1));
-    cv::RNG cv_rng(noise_rng.engine()());
-    cv::Mat noisy;
-    frame.rgb.convertTo(noisy, CV_32FC3);
-    cv::Mat noise(noisy.size(), CV_32FC3);
-    cv_rng.fill(noise, cv::RNG::NORMAL, 0.0, s.config.noise_stddev);
-    noisy += noise;
-    noisy.convertTo(frame.rgb, CV_8UC3);
+    sim::AddImageNoise(frame.rgb, s.config.noise_stddev, noise_rng.engine()());
   }
   return frame;
 }

@@ -317,32 +317,33 @@ TEST(ApeTrainConfigJson, RejectsUnknownKeysNamingThem) {
                 ApeTrainConfigFromJson(json{{"network", {{"crop_sise_px", 96}}}}, "train.json");
               }),
               AllOf(HasSubstr("train.json"), HasSubstr("network"),
-                    HasSubstr("unknown field \"crop_sise_px\"")));
+                    HasSubstr("unknown field \"network.crop_sise_px\"")));
   // Two levels down: network.depth.dept.
   EXPECT_THAT(
       MessageOf<std::invalid_argument>([] {
         ApeTrainConfigFromJson(json{{"network", {{"depth", {{"dept", 18}}}}}}, "train.json");
       }),
       AllOf(HasSubstr("train.json"), HasSubstr("network"), HasSubstr("depth"),
-            HasSubstr("unknown field \"dept\"")));
+            HasSubstr("unknown field \"network.depth.dept\"")));
   EXPECT_THAT(MessageOf<std::invalid_argument>([] {
                 ApeTrainConfigFromJson(json{{"loss", {{"zeta", 1.0}}}}, "train.json");
               }),
-              AllOf(HasSubstr("loss"), HasSubstr("unknown field \"zeta\"")));
+              AllOf(HasSubstr("loss"), HasSubstr("unknown field \"loss.zeta\"")));
   EXPECT_THAT(
       MessageOf<std::invalid_argument>([] {
         ApeTrainConfigFromJson(json{{"data", {{"blend", {{"mode", "mixed"}}}}}}, "train.json");
       }),
-      AllOf(HasSubstr("blend"), HasSubstr("unknown field \"mode\"")));
+      AllOf(HasSubstr("blend"), HasSubstr("unknown field \"data.blend.mode\"")));
   EXPECT_THAT(
       MessageOf<std::invalid_argument>([] {
         ApeTrainConfigFromJson(json{{"schedule", {{"kind", "cosine"}, {"totl", 5}}}}, "train.json");
       }),
-      AllOf(HasSubstr("schedule"), HasSubstr("unknown field \"totl\"")));
-  EXPECT_THAT(MessageOf<std::invalid_argument>([] {
-                ApeTrainConfigFromJson(json{{"early_stopping", {{"patients", 3}}}}, "train.json");
-              }),
-              AllOf(HasSubstr("early_stopping"), HasSubstr("unknown field \"patients\"")));
+      AllOf(HasSubstr("schedule"), HasSubstr("unknown field \"schedule.totl\"")));
+  EXPECT_THAT(
+      MessageOf<std::invalid_argument>([] {
+        ApeTrainConfigFromJson(json{{"early_stopping", {{"patients", 3}}}}, "train.json");
+      }),
+      AllOf(HasSubstr("early_stopping"), HasSubstr("unknown field \"early_stopping.patients\"")));
 }
 
 TEST(ApeTrainConfigJson, RejectsWrongTypes) {

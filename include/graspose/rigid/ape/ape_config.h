@@ -120,6 +120,9 @@ ApeNetworkConfig ApeNetworkPreset(const std::string& preset);
 /// The names ApeNetworkPreset() accepts.
 const std::vector<std::string>& ApeNetworkPresetNames();
 
+/// Names every field of a ApeNetworkConfig for the config archives (io/config_archive.h).
+template <typename Archive>
+void Serialize(Archive& archive, ApeNetworkConfig& config);
 /// Every field of `config`.
 nlohmann::json ToJson(const ApeNetworkConfig& config);
 /// Reads a config: absent fields keep the values of `base` (a preset). Throws
@@ -148,6 +151,9 @@ struct ApeLossWeights {
   void ValidateOrThrow() const;
 };
 
+/// Names every field of a ApeLossWeights for the config archives (io/config_archive.h).
+template <typename Archive>
+void Serialize(Archive& archive, ApeLossWeights& config);
 /// Every field of `weights`.
 nlohmann::json ToJson(const ApeLossWeights& weights);
 /// Reads loss weights (absent fields keep their defaults). Throws std::invalid_argument.
@@ -211,6 +217,9 @@ struct ApeDataConfig {
   void ValidateOrThrow() const;
 };
 
+/// Names every field of a ApeDataConfig for the config archives (io/config_archive.h).
+template <typename Archive>
+void Serialize(Archive& archive, ApeDataConfig& config);
 /// Every field of `config` (blend as AugmentConfig JSON).
 nlohmann::json ToJson(const ApeDataConfig& config);
 /// Reads a data config. Throws std::invalid_argument naming `source` and the field.
@@ -255,6 +264,9 @@ struct ApeTrainConfig {
   void ValidateOrThrow() const;
 };
 
+/// Names every field of a ApeTrainConfig for the config archives (io/config_archive.h).
+template <typename Archive>
+void Serialize(Archive& archive, ApeTrainConfig& config);
 /// Every field of `config`.
 nlohmann::json ToJson(const ApeTrainConfig& config);
 /// Reads a training config: "preset" is read first and the network starts from it; absent

@@ -164,7 +164,7 @@ struct BopImageResult {
 /// `on_image` (unless empty) after each image. Stops early on core::InterruptRequested().
 /// Images without a colour file are skipped with a warning. Throws as io::ReadBopScene and
 /// std::invalid_argument for a split without scenes.
-std::vector<PosePrediction> PredictBopSplit(
+std::vector<io::PosePrediction> PredictBopSplit(
     ApeEstimator& estimator, const std::filesystem::path& split_dir,
     const BopPredictOptions& options,
     const std::function<void(const BopImageResult&)>& on_image = {},

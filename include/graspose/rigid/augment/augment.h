@@ -212,6 +212,9 @@ struct AugmentConfig {
   void ValidateOrThrow() const;
 };
 
+/// Names every field of a AugmentConfig for the config archives (io/config_archive.h).
+template <typename Archive>
+void Serialize(Archive& archive, AugmentConfig& config);
 /// Every field of `config` (enums as their names).
 nlohmann::json ToJson(const AugmentConfig& config);
 /// Reads an AugmentConfig: absent fields keep their defaults. Throws std::invalid_argument

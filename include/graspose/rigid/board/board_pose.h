@@ -131,13 +131,14 @@ struct DetectionOptions {
   void ValidateOrThrow() const;
 };
 
+/// Names every field of a DetectionOptions for the config archives (io/config_archive.h).
+template <typename Archive>
+void Serialize(Archive& archive, DetectionOptions& config);
 /// Every field of `options`.
 nlohmann::json ToJson(const DetectionOptions& options);
 /// Reads DetectionOptions from JSON (absent fields keep their defaults; unknown fields are
-/// rejected); `source` (and `prefix`, the dotted name of this object) start every message.
-/// Throws std::invalid_argument.
-DetectionOptions DetectionOptionsFromJson(const nlohmann::json& json, const std::string& source,
-                                          const std::string& prefix = "");
+/// rejected); `source` starts every message. Throws std::invalid_argument.
+DetectionOptions DetectionOptionsFromJson(const nlohmann::json& json, const std::string& source);
 
 /// Which estimator computes X_CB (see the top of this file).
 enum class BoardPoseMethod {
@@ -186,6 +187,9 @@ struct BoardPoseOptions {
   void ValidateOrThrow() const;
 };
 
+/// Names every field of a BoardPoseOptions for the config archives (io/config_archive.h).
+template <typename Archive>
+void Serialize(Archive& archive, BoardPoseOptions& config);
 /// Every field of `options` ("method" as its name, "detection" as an object).
 nlohmann::json ToJson(const BoardPoseOptions& options);
 /// Reads BoardPoseOptions from JSON (absent fields keep their defaults; unknown fields are

@@ -203,6 +203,9 @@ struct CaptureConfig {
   void ValidateOrThrow() const;
 };
 
+/// Names every field of a CaptureConfig for the config archives (io/config_archive.h).
+template <typename Archive>
+void Serialize(Archive& archive, CaptureConfig& config);
 /// Every field of `config` (enums by name, board_pose as an object). Does not validate.
 nlohmann::json ToJson(const CaptureConfig& config);
 /// Reads a CaptureConfig (format above): absent fields keep their defaults, unknown fields and

@@ -1,7 +1,8 @@
 // Evaluation of 6-DoF pose estimates on a BOP dataset split (`graspose eval`, thesis 4.1.2):
 // per object the 5cm/5deg rate (thesis Table 4.1), ADD(-S) at 10% of the diameter, the 2D
 // projection error at 5 px, and the mean position (cm) and orientation (deg) errors (thesis
-// Table 4.2); plus the BOP challenge results CSV that bop_toolkit scores.
+// Table 4.2). The predictions come as io::PosePrediction (bop_results.h, the BOP challenge
+// results CSV that bop_toolkit scores).
 //
 // Predictions and ground truth are matched per (scene_id, im_id, obj_id). An image may hold
 // several instances of an object; each ground-truth instance is matched to at most one
@@ -29,39 +30,9 @@
 #include <vector>
 
 #include "graspose/geometry/rigid_transform.h"
+#include "graspose/io/bop_results.h"
 
 namespace graspose::rigid {
-
-/// One pose estimate of one object in one image, as a BOP results CSV line holds it.
-struct PosePrediction {
-  /// Scene and image of the estimate, in [0, 999999].
-  int scene_id = 0;
-  int im_id = 0;
-  /// Object id, in [0, 999999].
-  int obj_id = 0;
-  /// Confidence (higher is better), finite.
-  double score = 1.0;
-  /// The estimated pose of the object in the camera (m).
-  geometry::RigidTransform X_CO;
-  /// Time the estimate took (s), >= 0, or -1 when unknown (BOP's convention). bop_toolkit
-  /// requires the same time for every estimate of one image.
-  double time_s = -1.0;
-};
-
-/// Writes the BOP challenge results CSV atomically: the header
-/// "scene_id,im_id,obj_id,score,R,t,time" then one line per prediction with R as 9
-/// space-separated numbers (row-major), t as 3 space-separated numbers in mm, time in s; numbers
-/// in the shortest text that reads back to the same double. Throws std::invalid_argument for an
-/// id out of range or a non-finite value (naming the line), std::runtime_error if the write
-/// fails.
-void WriteBopResultsCsv(const std::filesystem::path& path,
-                        const std::vector<PosePrediction>& predictions);
-
-/// Reads a BOP results CSV (the header line is required; fields may be quoted or not; blank
-/// lines are skipped; rotations are projected onto SO(3) and rejected beyond
-/// io::kBopMaxRotationDeviation, as BOP scene files are). Throws std::runtime_error if the file
-/// cannot be read, std::invalid_argument naming the file, line number and field for bad content.
-std::vector<PosePrediction> ReadBopResultsCsv(const std::filesystem::path& path);
 
 /// What EvaluatePoses measures.
 struct PoseEvalConfig {
@@ -154,7 +125,7 @@ struct PoseEvalResult {
 /// an object without a models_info.json entry (naming the file and the id), or bad files (as
 /// io::ReadBopScene); std::runtime_error if a file cannot be read.
 PoseEvalResult EvaluatePoses(const std::filesystem::path& split_dir,
-                             const std::vector<PosePrediction>& predictions,
+                             const std::vector<io::PosePrediction>& predictions,
                              const PoseEvalConfig& config = {});
 
 /// The result as JSON: config, per-object rows, overall row, counts and mean time (not the

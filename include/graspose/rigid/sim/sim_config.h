@@ -143,6 +143,9 @@ struct SimCaptureConfig {
   void ValidateOrThrow() const;
 };
 
+/// Names every field of a SimCaptureConfig for the config archives (io/config_archive.h).
+template <typename Archive>
+void Serialize(Archive& archive, SimCaptureConfig& config);
 /// Every field of `config` (field names as in the struct; enums as their names).
 nlohmann::json ToJson(const SimCaptureConfig& config);
 /// Reads a SimCaptureConfig; absent fields keep their defaults. Throws std::invalid_argument

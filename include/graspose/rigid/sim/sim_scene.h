@@ -19,27 +19,13 @@
 #include "graspose/rigid/board/board.h"
 #include "graspose/rigid/sim/sim_config.h"
 #include "graspose/rigid/sim/sim_objects.h"
+#include "graspose/sim/studio.h"
 
 namespace graspose::rigid {
 
-/// What a session draws once: the lights and the table.
-struct SimSessionAppearance {
-  /// Direction the key light shines in, in W (unit, pointing down).
-  Eigen::Vector3d key_light_direction_W = Eigen::Vector3d(0.0, 0.0, -1.0);
-  /// Direction the fill light shines in, in W (unit, pointing down).
-  Eigen::Vector3d fill_light_direction_W = Eigen::Vector3d(0.0, 0.0, -1.0);
-  /// Key light diffuse intensity in [0, 1] and colour temperature (K).
-  double light_intensity = 0.6;
-  double light_temperature_k = 5000.0;
-  /// Ambient level in [0, 1].
-  double ambient = 0.25;
-  /// Table colour (r, g, b) in [0, 1] and pattern ("plain", "speckled" or "checkered").
-  Eigen::Vector3d table_rgb = Eigen::Vector3d(0.55, 0.38, 0.22);
-  std::string table_pattern = "plain";
-  /// Sky colours (top, bottom), standing in for the room around.
-  Eigen::Vector3d sky_top_rgb = Eigen::Vector3d(0.6, 0.65, 0.7);
-  Eigen::Vector3d sky_bottom_rgb = Eigen::Vector3d(0.3, 0.3, 0.3);
-};
+/// The session's lights, table and sky (studio.h), drawn once per session from the config's
+/// ranges.
+using SimSessionAppearance = sim::StudioLook;
 
 /// The poses of one frame.
 struct SimFramePose {
