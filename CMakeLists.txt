@@ -29,6 +29,7 @@ add_subdirectory(src/io)
 add_subdirectory(src/sim)
 add_subdirectory(src/learn)
 add_subdirectory(src/rigid)
+add_subdirectory(src/cloth)
 add_subdirectory(apps/graspose)
 
 if(GRASPOSE_BUILD_BENCH)

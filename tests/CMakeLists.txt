@@ -21,6 +21,7 @@ add_subdirectory(io)
 add_subdirectory(sim)
 add_subdirectory(learn)
 add_subdirectory(rigid)
+add_subdirectory(cloth)
 add_subdirectory(configs)
 add_subdirectory(apps)
 

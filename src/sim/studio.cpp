@@ -113,7 +113,9 @@ void AddStudio(SceneBuilder& scene, const StudioLook& look, const StudioOptions&
       .Set("texrepeat", "12 12")
       .Set("specular", "0.1");
   const Eigen::Vector3d& table = look.table_rgb;
-  if (look.table_pattern == "speckled") {
+  if (!options.table) {
+    // No table material.
+  } else if (look.table_pattern == "speckled") {
     asset.Add("texture")
         .Set("name", "table")
         .Set("type", "2d")
@@ -173,6 +175,7 @@ void AddStudio(SceneBuilder& scene, const StudioLook& look, const StudioOptions&
       .Set("type", "plane")
       .Set("size", "6 6 0.1")
       .Set("material", "floor");
+  if (!options.table) return;
   MjcfElement& table_body = world.Add("body").Set("name", "table");
   table_body.Add("geom")
       .Set("name", "table_top")

@@ -323,6 +323,46 @@ int World::ActuatorId(const std::string& name) const {
   return LookUp(*state_, mjOBJ_ACTUATOR, "actuator", "actuators", name, state_->model->nu);
 }
 
+int World::EqualityId(const std::string& name) const {
+  return LookUp(*state_, mjOBJ_EQUALITY, "equality constraint", "equality constraints", name,
+                state_->model->neq);
+}
+
+void World::SetEqualityActive(int id, bool active) {
+  CheckId(id, state_->model->neq, "equality constraint");
+  state_->model->eq_active[id] = active ? 1 : 0;
+}
+
+bool World::EqualityActive(int id) const {
+  CheckId(id, state_->model->neq, "equality constraint");
+  return state_->model->eq_active[id] != 0;
+}
+
+void World::SetConnectAnchors(int id, const Eigen::Vector3d& anchor_1,
+                              const Eigen::Vector3d& anchor_2) {
+  CheckId(id, state_->model->neq, "equality constraint");
+  GRASPOSE_CHECK_ARG(state_->model->eq_type[id] == mjEQ_CONNECT,
+                     "SetConnectAnchors: equality constraint " << id << " of MJCF "
+                                                               << core::Quote(state_->source_name)
+                                                               << " is not a connect constraint");
+  GRASPOSE_CHECK_ARG(anchor_1.allFinite() && anchor_2.allFinite(),
+                     "SetConnectAnchors: anchors must be finite");
+  mjtNum* data = state_->model->eq_data + mjNEQDATA * id;
+  for (int i = 0; i < 3; ++i) {
+    data[i] = anchor_1[i];
+    data[3 + i] = anchor_2[i];
+  }
+}
+
+std::pair<int, int> World::EqualityBodies(int id) const {
+  CheckId(id, state_->model->neq, "equality constraint");
+  return {state_->model->eq_obj1id[id], state_->model->eq_obj2id[id]};
+}
+
+void World::ZeroVelocities() {
+  for (int i = 0; i < state_->model->nv; ++i) state_->data->qvel[i] = 0.0;
+}
+
 std::string World::BodyName(int body_id) const {
   CheckId(body_id, state_->model->nbody, "body");
   const char* name = mj_id2name(state_->model, mjOBJ_BODY, body_id);

@@ -74,6 +74,8 @@ struct StudioOptions {
   bool shadows = true;
   /// Shadow map size (px).
   int shadow_size_px = 2048;
+  /// Whether there is a table (a cloth hangs in front of the robot with none).
+  bool table = true;
   /// Table top height (m) and half sizes (m).
   double table_top_z_m = 0.75;
   double table_half_x_m = 0.8;

@@ -27,6 +27,7 @@
 #include <memory>
 #include <opencv2/core.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "graspose/geometry/rigid_transform.h"
@@ -154,6 +155,23 @@ class World {
   /// takes rad or m). Out-of-range values are clamped by MuJoCo if the actuator is
   /// ctrllimited. Throws std::invalid_argument for an unknown name or a non-finite value.
   void SetControl(const std::string& actuator_name, double value);
+
+  /// The id of the equality constraint called `name`. Throws like BodyId().
+  int EqualityId(const std::string& name) const;
+  /// Switches equality constraint `id` on or off (a gripper closing on a cloth particle); it
+  /// acts from the next Step(). Throws std::invalid_argument if `id` is out of range.
+  void SetEqualityActive(int id, bool active);
+  /// Whether equality constraint `id` is on.
+  bool EqualityActive(int id) const;
+  /// Sets the anchors of connect constraint `id`: the point `anchor_1` in body1's frame is held
+  /// at the point `anchor_2` in body2's frame (m). MuJoCo computes anchor_2 once, from the
+  /// initial state; a gripper that grasps at run time sets both. Throws std::invalid_argument
+  /// if `id` is out of range, not a connect constraint, or an anchor is not finite.
+  void SetConnectAnchors(int id, const Eigen::Vector3d& anchor_1, const Eigen::Vector3d& anchor_2);
+  /// The two bodies of equality constraint `id` (body1, body2).
+  std::pair<int, int> EqualityBodies(int id) const;
+  /// Zeroes every joint velocity (after moving things by hand).
+  void ZeroVelocities();
 
   /// Sets the colour of geom `name`: (r, g, b, a), each in [0, 1]. Takes effect at the next
   /// render. Throws std::invalid_argument for an unknown name or a value outside [0, 1].
