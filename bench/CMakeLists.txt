@@ -13,3 +13,4 @@ graspose_bench(NAME render_bench SOURCES render_bench.cpp DEPS graspose::sim gra
 graspose_bench(NAME augment_bench SOURCES augment_bench.cpp DEPS graspose::rigid_augment graspose::io graspose::core)
 # Plain executable (prints JSON, no google-benchmark main); run through bench/ape_compare.sh.
 graspose_bench(NAME ape_compare_bench SOURCES ape_compare_bench.cpp DEPS graspose::rigid_ape graspose::learn graspose::core)
+graspose_bench(NAME cloth_world_bench SOURCES cloth_world_bench.cpp DEPS graspose::cloth_dataset graspose::core)

@@ -74,6 +74,8 @@ Command RegisterEvalLabelsCommand(CLI::App& parent, GlobalOptions& options);
 Command RegisterTrainCommand(CLI::App& parent, GlobalOptions& options);
 Command RegisterPredictCommand(CLI::App& parent, GlobalOptions& options);
 Command RegisterEvalCommand(CLI::App& parent, GlobalOptions& options);
+/// The cloth pipeline: `graspose cloth <generate>`.
+Command RegisterClothCommand(CLI::App& parent, GlobalOptions& options);
 Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options);
 
 /// The labelled split of a capture output folder (its train/), or `folder` itself.

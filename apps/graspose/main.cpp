@@ -35,7 +35,7 @@ int Run(int argc, char** argv) {
       app::RegisterAugmentCommand(app, options),    app::RegisterEvalLabelsCommand(app, options),
       app::RegisterBopInfoCommand(app, options),    app::RegisterTrainCommand(app, options),
       app::RegisterPredictCommand(app, options),    app::RegisterEvalCommand(app, options),
-      app::RegisterDemoCommand(app, options),
+      app::RegisterDemoCommand(app, options),       app::RegisterClothCommand(app, options),
   };
 
   // CLI11 would answer an unknown command word with "A subcommand is required"; name it instead.

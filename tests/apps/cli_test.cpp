@@ -19,15 +19,16 @@ using ::testing::HasSubstr;
 using testing::RunCli;
 using testing::RunResult;
 
-constexpr const char* kCommands[] = {
-    "version",     "render-demo", "camera", "board",   "sim-capture", "capture", "augment",
-    "eval-labels", "bop-info",    "train",  "predict", "eval",        "demo"};
+constexpr const char* kCommands[] = {"version",     "render-demo", "camera",        "board",
+                                     "sim-capture", "capture",     "augment",       "eval-labels",
+                                     "bop-info",    "train",       "predict",       "eval",
+                                     "demo",        "cloth",       "cloth generate"};
 
 TEST(Cli, HelpListsSubcommands) {
   const RunResult run = RunCli("--help");
   EXPECT_EQ(run.exit_code, 0);
-  for (const char* name : kCommands) {
-    EXPECT_THAT(run.out, HasSubstr(name));
+  for (const std::string name : kCommands) {
+    EXPECT_THAT(run.out, HasSubstr(name.substr(0, name.find(' '))));  // "cloth generate": cloth
   }
 }
 
@@ -64,6 +65,26 @@ TEST(Cli, AnOptionOutOfRangeSaysTheRangeInShort) {
   EXPECT_THAT(threads.err, HasSubstr("2000 is not in [0, 1024]"));
   const RunResult seed = RunCli("sim-capture --out /nonexistent/x --seed 1.5");
   EXPECT_THAT(seed.err, HasSubstr("1.5 is not a whole number"));
+}
+
+TEST(Cli, ClothGenerateFilmsADatasetAndNamesABadCloth) {
+  testing::TempDir dir;
+  io::WriteFileAtomically(dir / "tiny.json",
+                          R"({"world": {"image_width_px": 128, "image_height_px": 106,
+                                        "focal_px": 91.25},
+                              "initial_settle_s": 1.0, "settle_s": 0.1,
+                              "edges": {"min_component_px": 10}})");
+  const RunResult run = RunCli("cloth generate --config " + (dir / "tiny.json").string() +
+                               " --cloth D --rounds 1 --frames-per-turn 1 --quiet --json --out " +
+                               (dir / "d").string());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const nlohmann::json result = nlohmann::json::parse(run.out);
+  EXPECT_EQ(result.at("cloth"), "D");
+  EXPECT_EQ(result.at("rounds"), 1);
+  const RunResult bad = RunCli("cloth generate --cloth E --out " + (dir / "e").string());
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_THAT(bad.err, HasSubstr("cloth \"E\" is not built in"));
+  EXPECT_EQ(std::count(bad.err.begin(), bad.err.end(), '\n'), 1) << bad.err;
 }
 
 TEST(Cli, BadCameraFileIsOneLineNamingTheFile) {

@@ -1,3 +1,11 @@
 # One test executable per unit, folder per room (mirrors src/cloth/<room>/).
 graspose_test(NAME cloth_world_test SOURCES world/cloth_world_test.cpp
-              DEPS graspose::cloth_world opencv_imgproc)
+              DEPS graspose::cloth_world graspose::cloth_labels graspose::cloth_edges opencv_imgproc)
+graspose_test(NAME cloth_depth_sensor_test SOURCES world/depth_sensor_test.cpp
+              DEPS graspose::cloth_world)
+graspose_test(NAME cloth_depth_edges_test SOURCES edges/depth_edges_test.cpp
+              DEPS graspose::cloth_edges)
+graspose_test(NAME cloth_hem_labels_test SOURCES labels/hem_labels_test.cpp
+              DEPS graspose::cloth_labels opencv_imgproc)
+graspose_test(NAME cloth_dataset_test SOURCES dataset/cloth_dataset_test.cpp
+              DEPS graspose::cloth_dataset opencv_imgcodecs opencv_imgproc)

@@ -28,9 +28,9 @@ cv::Mat ClothTexture(const ClothSpec& spec, double pixels_per_m) {
   const double texel_m_y = spec.height_m / height;
   const cv::Vec3b base = Bgr(spec.base_rgb);
   const cv::Vec3b darker = Bgr(spec.base_rgb, 0.6);
-  const cv::Vec3b lighter = Bgr({std::min(1.0, spec.base_rgb[0] * 0.5 + 0.5),
-                                 std::min(1.0, spec.base_rgb[1] * 0.5 + 0.5),
-                                 std::min(1.0, spec.base_rgb[2] * 0.5 + 0.5)});
+  const cv::Vec3b lighter =
+      Bgr({std::min(1.0, spec.base_rgb[0] * 0.5 + 0.5), std::min(1.0, spec.base_rgb[1] * 0.5 + 0.5),
+           std::min(1.0, spec.base_rgb[2] * 0.5 + 0.5)});
   const cv::Vec3b hem = Bgr(spec.hem_rgb);
   constexpr double kPatternPeriod_m = 0.05;
   cv::Mat texture(height, width, CV_8UC3);

@@ -57,11 +57,11 @@ void ClothSpec::ValidateOrThrow() const {
   CheckRange(height_m >= 0.1 && height_m <= 1.5, "ClothSpec", "height_m", height_m, "[0.1, 1.5]");
   CheckRange(particle_spacing_m >= 0.01 && particle_spacing_m <= 0.1, "ClothSpec",
              "particle_spacing_m", particle_spacing_m, "[0.01, 0.1]");
-  GRASPOSE_CHECK_ARG(ParticlesX() >= 4 && ParticlesX() <= 40 && ParticlesY() >= 4 &&
-                         ParticlesY() <= 40,
-                     "ClothSpec: " << width_m << " x " << height_m << " m at a spacing of "
-                                   << particle_spacing_m << " m gives " << ParticlesX() << " x "
-                                   << ParticlesY() << " particles; each side needs 4 to 40");
+  GRASPOSE_CHECK_ARG(
+      ParticlesX() >= 4 && ParticlesX() <= 40 && ParticlesY() >= 4 && ParticlesY() <= 40,
+      "ClothSpec: " << width_m << " x " << height_m << " m at a spacing of " << particle_spacing_m
+                    << " m gives " << ParticlesX() << " x " << ParticlesY()
+                    << " particles; each side needs 4 to 40");
   CheckRange(mass_kg >= 0.005 && mass_kg <= 2.0, "ClothSpec", "mass_kg", mass_kg, "[0.005, 2]");
   CheckRange(particle_radius_m >= 0.001 && particle_radius_m <= 0.03, "ClothSpec",
              "particle_radius_m", particle_radius_m, "[0.001, 0.03]");
@@ -117,8 +117,8 @@ void ClothWorldConfig::ValidateOrThrow() const {
              "camera_distance_m", camera_distance_m, "[0.5, 3]");
   CheckRange(camera_drop_m >= -0.5 && camera_drop_m <= 1.0, "ClothWorldConfig", "camera_drop_m",
              camera_drop_m, "[-0.5, 1]");
-  CheckRange(image_width_px >= 32 && image_width_px <= 2048, "ClothWorldConfig",
-             "image_width_px", image_width_px, "[32, 2048]");
+  CheckRange(image_width_px >= 32 && image_width_px <= 2048, "ClothWorldConfig", "image_width_px",
+             image_width_px, "[32, 2048]");
   CheckRange(image_height_px >= 32 && image_height_px <= 2048, "ClothWorldConfig",
              "image_height_px", image_height_px, "[32, 2048]");
   CheckRange(focal_px >= 10.0 && focal_px <= 10000.0, "ClothWorldConfig", "focal_px", focal_px,
@@ -206,7 +206,8 @@ std::string BuildXml(const ClothWorldConfig& config, int nx, int ny) {
     world.Add("body")
         .Set("name", name)
         .SetBool("mocap", true)
-        .Set("pos", name == kGripperNames[0] ? hold : Eigen::Vector3d(hold + Eigen::Vector3d(0.6, 0, 0)))
+        .Set("pos",
+             name == kGripperNames[0] ? hold : Eigen::Vector3d(hold + Eigen::Vector3d(0.6, 0, 0)))
         .Add("geom")
         .Set("name", std::string(name) + "_geom")
         .Set("type", "sphere")
@@ -219,12 +220,13 @@ std::string BuildXml(const ClothWorldConfig& config, int nx, int ny) {
   // spacing (i - nx / 2, j - ny / 2, 0) (measured); particle (0, 0) starts under the holder.
   const double s = cloth.particle_spacing_m;
   const Eigen::Vector3d offset = hold + Eigen::Vector3d(0.5 * s * nx, 0.5 * s * ny, 0);
-  sim::MjcfElement& composite = world.Add("composite")
-                                    .Set("prefix", kPrefix)
-                                    .Set("type", "grid")
-                                    .Set("count", std::to_string(nx) + " " + std::to_string(ny) + " 1")
-                                    .Set("spacing", s)
-                                    .Set("offset", offset);
+  sim::MjcfElement& composite =
+      world.Add("composite")
+          .Set("prefix", kPrefix)
+          .Set("type", "grid")
+          .Set("count", std::to_string(nx) + " " + std::to_string(ny) + " 1")
+          .Set("spacing", s)
+          .Set("offset", offset);
   composite.Add("skin")
       .Set("material", "cloth")
       .SetBool("texcoord", true)
@@ -276,7 +278,8 @@ ClothWorld::ClothWorld(const ClothWorldConfig& config) : state_(std::make_unique
     for (int i = 0; i < s.nx; ++i) s.particle_bodies.push_back(s.world->BodyId(ParticleBody(i, j)));
   }
   for (int g = 0; g < 2; ++g) {
-    for (int k = 0; k < s.nx * s.ny; ++k) s.connects[g].push_back(s.world->EqualityId(ConnectName(g, k)));
+    for (int k = 0; k < s.nx * s.ny; ++k)
+      s.connects[g].push_back(s.world->EqualityId(ConnectName(g, k)));
   }
   camera::Intrinsics K;
   K.width_px = config.image_width_px;
@@ -305,8 +308,8 @@ int ClothWorld::particle_count() const { return state_->nx * state_->ny; }
 
 int ClothWorld::ParticleIndex(int i, int j) const {
   GRASPOSE_CHECK_ARG(i >= 0 && i < state_->nx && j >= 0 && j < state_->ny,
-                     "ClothWorld: particle (" << i << ", " << j << ") is outside the "
-                                              << state_->nx << " x " << state_->ny << " grid");
+                     "ClothWorld: particle (" << i << ", " << j << ") is outside the " << state_->nx
+                                              << " x " << state_->ny << " grid");
   return j * state_->nx + i;
 }
 
@@ -340,9 +343,9 @@ void ClothWorld::Release(Gripper gripper) {
 
 void ClothWorld::Grasp(Gripper gripper, int index) {
   State& s = *state_;
-  GRASPOSE_CHECK_ARG(index >= 0 && index < particle_count(),
-                     "ClothWorld::Grasp: particle " << index << " is not in [0, "
-                                                    << particle_count() << ")");
+  GRASPOSE_CHECK_ARG(index >= 0 && index < particle_count(), "ClothWorld::Grasp: particle "
+                                                                 << index << " is not in [0, "
+                                                                 << particle_count() << ")");
   Release(gripper);
   const int g = static_cast<int>(gripper);
   const Eigen::Matrix3Xd p = ParticlePositions();
@@ -419,10 +422,10 @@ int64_t ClothWorld::warning_count() const { return state_->world->warning_count(
 InitialState MakeInitialState(ClothWorld& world, uint64_t seed, double settle_s) {
   core::Rng rng(seed);
   InitialState state;
-  const geometry::RigidTransform X_hold(Eigen::Matrix3d::Identity(),
-                                        Eigen::Vector3d(world.config().hold_position_m[0],
-                                                        world.config().hold_position_m[1],
-                                                        world.config().hold_position_m[2]));
+  const geometry::RigidTransform X_hold(
+      Eigen::Matrix3d::Identity(),
+      Eigen::Vector3d(world.config().hold_position_m[0], world.config().hold_position_m[1],
+                      world.config().hold_position_m[2]));
   state.first_particle = static_cast<int>(rng.UniformInt(0, world.particle_count() - 1));
   world.Release(Gripper::kFree);
   world.Grasp(Gripper::kHolder, state.first_particle);

@@ -98,9 +98,8 @@ TEST(ClothWorld, TheSameCallsGiveTheSameStates) {
   const auto run = [] {
     ClothWorld world(SmallWorld());
     world.Grasp(Gripper::kHolder, 7);
-    world.MoveGripper(Gripper::kHolder,
-                      geometry::RigidTransform(Eigen::Matrix3d::Identity(),
-                                               Eigen::Vector3d(0.05, 0, 1.35)));
+    world.MoveGripper(Gripper::kHolder, geometry::RigidTransform(Eigen::Matrix3d::Identity(),
+                                                                 Eigen::Vector3d(0.05, 0, 1.35)));
     world.Settle(0.5);
     return world.ParticlePositions();
   };
@@ -112,8 +111,7 @@ TEST(MakeInitialState, RegraspsTheLowestPointAndHoldsItAtTheHoldingPoint) {
   const InitialState state = MakeInitialState(world, 11, 2.0);
   EXPECT_EQ(world.Held(Gripper::kHolder), state.regrasped_particle);
   EXPECT_FALSE(world.Held(Gripper::kFree).has_value());
-  EXPECT_LT((world.ParticlePositions().col(state.regrasped_particle) -
-             Eigen::Vector3d(0, 0, 1.35))
+  EXPECT_LT((world.ParticlePositions().col(state.regrasped_particle) - Eigen::Vector3d(0, 0, 1.35))
                 .norm(),
             0.01);
   EXPECT_EQ(world.warning_count(), 0);
