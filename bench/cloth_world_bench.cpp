@@ -27,7 +27,8 @@ void BM_SimulateOneSecond(benchmark::State& state, const std::string& name) {
   for (auto _ : state) world.Settle(1.0);
   state.counters["particles"] = world.particle_count();
 }
-BENCHMARK_CAPTURE(BM_SimulateOneSecond, training, std::string("training"))->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_SimulateOneSecond, training, std::string("training"))
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_SimulateOneSecond, C, std::string("C"))->Unit(benchmark::kMillisecond);
 
 void BM_RenderKinectFrame(benchmark::State& state) {

@@ -15,7 +15,7 @@ namespace {
 
 struct GenerateOptions {
   std::string out = "out/cloth/training";
-  std::string cloth = "training";
+  std::string cloth;  // empty: the config file's cloth, else the built-in "training"
   std::string config;
   int rounds = 0;
   int frames_per_turn = 0;
@@ -92,10 +92,10 @@ Command RegisterClothCommand(CLI::App& parent, GlobalOptions& options) {
   generate
       ->add_option("--out", generate_settings->out, "Output folder (a run folder: rerun to resume)")
       ->capture_default_str();
-  generate
-      ->add_option("--cloth", generate_settings->cloth,
-                   "Built-in cloth (training, A, B, C, D) or a cloth file (FILE.json)")
-      ->capture_default_str();
+  generate->add_option(
+      "--cloth", generate_settings->cloth,
+      "Built-in cloth (training, A, B, C, D) or a cloth file (FILE.json); default: "
+      "the --config file's cloth, else training");
   generate
       ->add_option("--config", generate_settings->config, "JSON config (ClothDatasetConfig fields)")
       ->check(CLI::ExistingFile);

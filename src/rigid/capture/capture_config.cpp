@@ -67,23 +67,11 @@ std::string CaptureRejectionName(CaptureRejection reason) {
 }
 
 CaptureRejection ParseCaptureRejection(const std::string& text) {
-  std::string names;
-  for (const core::EnumName<CaptureRejection>& entry : kRejectionNames) {
-    if (text == entry.name) return entry.value;
-    names += (names.empty() ? "\"" : ", \"") + std::string(entry.name) + "\"";
-  }
-  GRASPOSE_THROW_ARG("rejection reason " << core::Quote(text) << " is not known; expected one of "
-                                         << names);
+  return core::ParseEnumName(kRejectionNames, text, "rejection reason");
 }
 
 const std::vector<CaptureRejection>& AllCaptureRejections() {
-  static const std::vector<CaptureRejection> reasons = [] {
-    std::vector<CaptureRejection> all;
-    for (const core::EnumName<CaptureRejection>& entry : kRejectionNames) {
-      all.push_back(entry.value);
-    }
-    return all;
-  }();
+  static const std::vector<CaptureRejection> reasons = core::EnumValues(kRejectionNames);
   return reasons;
 }
 
