@@ -74,7 +74,7 @@ Command RegisterEvalLabelsCommand(CLI::App& parent, GlobalOptions& options);
 Command RegisterTrainCommand(CLI::App& parent, GlobalOptions& options);
 Command RegisterPredictCommand(CLI::App& parent, GlobalOptions& options);
 Command RegisterEvalCommand(CLI::App& parent, GlobalOptions& options);
-/// The cloth pipeline: `graspose cloth <generate>`.
+/// The cloth pipeline: `graspose cloth <generate | train | edges | eval>`.
 Command RegisterClothCommand(CLI::App& parent, GlobalOptions& options);
 Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options);
 

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "graspose/io/atomic_file.h"
+#include "graspose/io/image_io.h"
 #include "support/common/cli_run.h"
 #include "support/common/temp_dir.h"
 
@@ -19,10 +20,10 @@ using ::testing::HasSubstr;
 using testing::RunCli;
 using testing::RunResult;
 
-constexpr const char* kCommands[] = {"version",     "render-demo", "camera",        "board",
-                                     "sim-capture", "capture",     "augment",       "eval-labels",
-                                     "bop-info",    "train",       "predict",       "eval",
-                                     "demo",        "cloth",       "cloth generate"};
+constexpr const char* kCommands[] = {
+    "version", "render-demo", "camera",         "board",       "sim-capture", "capture",
+    "augment", "eval-labels", "bop-info",       "train",       "predict",     "eval",
+    "demo",    "cloth",       "cloth generate", "cloth train", "cloth edges", "cloth eval"};
 
 TEST(Cli, HelpListsSubcommands) {
   const RunResult run = RunCli("--help");
@@ -85,6 +86,65 @@ TEST(Cli, ClothGenerateFilmsADatasetAndNamesABadCloth) {
   EXPECT_EQ(bad.exit_code, 1);
   EXPECT_THAT(bad.err, HasSubstr("cloth \"E\" is not built in"));
   EXPECT_EQ(std::count(bad.err.begin(), bad.err.end(), '\n'), 1) << bad.err;
+}
+
+TEST(Cli, ClothTrainEdgesAndEvalRunEndToEnd) {
+  testing::TempDir dir;
+  io::WriteFileAtomically(dir / "tiny.json",
+                          R"({"world": {"image_width_px": 128, "image_height_px": 106,
+                                        "focal_px": 91.25},
+                              "initial_settle_s": 1.0, "settle_s": 0.1,
+                              "edges": {"min_component_px": 10}})");
+  const std::string data = (dir / "d").string();
+  ASSERT_EQ(RunCli("cloth generate --config " + (dir / "tiny.json").string() +
+                   " --cloth D --rounds 2 --frames-per-turn 2 --quiet --out " + data)
+                .exit_code,
+            0);
+  io::WriteFileAtomically(dir / "train.json",
+                          R"({"model": {"edges": {"min_component_px": 10},
+                                        "input": {"local_px_per_m": 91.25, "global_px_per_m": 45.6,
+                                                  "global_width_px": 64, "global_height_px": 64},
+                                        "global_net": {"base_channels": 4}},
+                              "local": {"steps": 3, "batch_size": 8, "eval_every": 3},
+                              "global": {"steps": 2, "batch_size": 1, "eval_every": 2},
+                              "val_fraction": 0.5, "val_patches": 64})");
+  const std::string model = (dir / "run").string();
+  const RunResult train = RunCli("cloth train --data " + data + " --config " +
+                                 (dir / "train.json").string() + " --quiet --json --out " + model);
+  ASSERT_EQ(train.exit_code, 0) << train.err;
+  EXPECT_EQ(nlohmann::json::parse(train.out).at("local").at("steps"), 3);
+
+  const RunResult edges = RunCli("cloth edges --model " + model + " --dataset " + data +
+                                 " --frame 0 --quiet --json --out " + (dir / "view").string());
+  ASSERT_EQ(edges.exit_code, 0) << edges.err;
+  const nlohmann::json frames = nlohmann::json::parse(edges.out).at("frames");
+  ASSERT_EQ(frames.size(), 1u);
+  EXPECT_TRUE(std::filesystem::exists(frames[0].at("overlay").get<std::string>()));
+  EXPECT_GT(frames[0].at("edge_pixels").get<int>(), 0);
+
+  const RunResult eval = RunCli("cloth eval --model " + model + " --data " + data +
+                                " --quiet --json --out " + (dir / "eval").string());
+  ASSERT_EQ(eval.exit_code, 0) << eval.err;
+  EXPECT_TRUE(std::filesystem::exists(dir / "eval" / "edge_eval.md"));
+
+  // A colour image given as depth, and a missing camera: one line naming the problem.
+  io::WriteImage(dir / "colour.png", cv::Mat(106, 128, CV_8UC3, cv::Scalar(1, 2, 3)));
+  io::WriteFileAtomically(dir / "cam.json",
+                          R"({"fx": 91.25, "fy": 91.25, "cx": 63.5, "cy": 52.5, "width": 128,
+                              "height": 106, "depth_scale": 1.0})");
+  const RunResult colour =
+      RunCli("cloth edges --model " + model + " --depth " + (dir / "colour.png").string() +
+             " --camera " + (dir / "cam.json").string() + " --out " + (dir / "x").string());
+  EXPECT_NE(colour.exit_code, 0);
+  EXPECT_THAT(colour.err, HasSubstr("colour.png"));
+  EXPECT_EQ(std::count(colour.err.begin(), colour.err.end(), '\n'), 1) << colour.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "x"));
+  const RunResult no_camera =
+      RunCli("cloth edges --model " + model + " --depth " + (dir / "colour.png").string());
+  EXPECT_THAT(no_camera.err, HasSubstr("--camera FILE is needed"));
+  const RunResult no_model =
+      RunCli("cloth edges --model " + (dir / "none").string() + " --dataset " + data);
+  EXPECT_THAT(no_model.err, HasSubstr("edge_model.json is missing"));
 }
 
 TEST(Cli, BadCameraFileIsOneLineNamingTheFile) {

@@ -9,3 +9,7 @@ graspose_test(NAME cloth_hem_labels_test SOURCES labels/hem_labels_test.cpp
               DEPS graspose::cloth_labels opencv_imgproc)
 graspose_test(NAME cloth_dataset_test SOURCES dataset/cloth_dataset_test.cpp
               DEPS graspose::cloth_dataset opencv_imgcodecs opencv_imgproc)
+graspose_test(NAME cloth_edge_detect_test SOURCES detect/edge_detect_test.cpp
+              DEPS graspose::cloth_detect opencv_imgproc)
+graspose_test(NAME cloth_edge_train_test SOURCES train/edge_train_test.cpp
+              DEPS graspose::cloth_train opencv_imgproc)

@@ -9,6 +9,10 @@
 #include <string>
 #include <vector>
 
+#include "graspose/cloth/dataset/cloth_dataset.h"
+#include "graspose/cloth/detect/edge_classifier.h"
+#include "graspose/cloth/train/edge_train.h"
+#include "graspose/io/config_archive.h"
 #include "graspose/learn/data_loader.h"
 #include "graspose/learn/network_config.h"
 #include "graspose/learn/torch_setup.h"
@@ -57,6 +61,21 @@ GRASPOSE_CONFIG_IO(rigid::ApeLossWeights, rigid::ApeLossWeightsFromJson);
 GRASPOSE_CONFIG_IO(rigid::ApeDataConfig, rigid::ApeDataConfigFromJson);
 GRASPOSE_CONFIG_IO(rigid::ApeTrainConfig, rigid::ApeTrainConfigFromJson);
 
+// Configs read and written by the archives alone (io/config_archive.h).
+#define GRASPOSE_ARCHIVE_CONFIG_IO(Type)                              \
+  json ToJson(const Type& config) { return io::WriteConfig(config); } \
+  template <>                                                         \
+  struct Io<Type> {                                                   \
+    static Type Example() { return Type{}; }                          \
+    static Type Read(const json& j, const std::string& source) {      \
+      return io::ReadConfig<Type>(j, source);                         \
+    }                                                                 \
+  }
+
+GRASPOSE_ARCHIVE_CONFIG_IO(cloth::ClothDatasetConfig);
+GRASPOSE_ARCHIVE_CONFIG_IO(cloth::EdgeModelConfig);
+GRASPOSE_ARCHIVE_CONFIG_IO(cloth::EdgeTrainConfig);
+
 template <>
 struct Io<rigid::ApeNetworkConfig> {
   static rigid::ApeNetworkConfig Example() { return rigid::ApeTrainPreset("cpu").network; }
@@ -101,7 +120,8 @@ using AllConfigs = ::testing::Types<
     learn::HourglassConfig, learn::DataLoaderConfig, learn::TorchConfig, sim::DemoRenderConfig,
     rigid::AugmentConfig, rigid::SimCaptureConfig, rigid::CaptureConfig, rigid::DetectionOptions,
     rigid::BoardPoseOptions, rigid::ApeLossWeights, rigid::ApeDataConfig, rigid::ApeNetworkConfig,
-    rigid::ApeTrainConfig, rigid::BoardConfig, rigid::ObjectConfig>;
+    rigid::ApeTrainConfig, rigid::BoardConfig, rigid::ObjectConfig, cloth::ClothDatasetConfig,
+    cloth::EdgeModelConfig, cloth::EdgeTrainConfig>;
 TYPED_TEST_SUITE(Configs, AllConfigs);
 
 TYPED_TEST(Configs, WritingAndReadingBackGivesTheSameConfig) {

@@ -1,8 +1,9 @@
 // graspose cloth: the cloth pipeline (thesis 3.3.2 and 4.2). `cloth generate` films a dataset
-// of the simulated hanging cloth.
+// of the simulated hanging cloth; train, edges and eval are in command_cloth_edges.cpp.
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "cloth/cloth_commands.h"
 #include "command.h"
 #include "graspose/cloth/dataset/cloth_dataset.h"
 #include "graspose/core/error.h"
@@ -68,12 +69,16 @@ CommandResult RunGenerate(const GenerateOptions& settings, const GlobalOptions& 
 Command RegisterClothCommand(CLI::App& parent, GlobalOptions& options) {
   Command command;
   command.app = parent.add_subcommand(
-      "cloth", "Cloth from depth (thesis 4.2): film datasets of a simulated hanging cloth");
+      "cloth",
+      "Cloth from depth (thesis 4.2): film datasets of a simulated hanging cloth, train the edge "
+      "detectors, classify edges of real or simulated depth images");
   command.app->require_subcommand(1);
   command.app->footer(
       "Example:\n"
       "  graspose cloth generate --cloth training --rounds 4 --out out/cloth/training --json\n"
-      "Commands: generate. Options of every command: --json, --quiet, --threads, --log-level.");
+      "  graspose cloth train --data out/cloth/training --out out/cloth/edges\n"
+      "Commands: generate, train, edges, eval. Options of every command: --json, --quiet, "
+      "--threads, --log-level.");
 
   auto* generate_settings = new GenerateOptions();  // Lives as long as the process.
   CLI::App* generate = command.app->add_subcommand(
@@ -107,10 +112,18 @@ Command RegisterClothCommand(CLI::App& parent, GlobalOptions& options) {
   generate->add_option("--seed", generate_settings->seed, "Seed of every draw (>= 0)")
       ->check(AtLeast(0));
   AddGlobalFlags(*generate, options);
+  auto* subcommands = new std::vector<ClothSubcommand>();
+  subcommands->push_back({generate, [generate_settings, &options] {
+                            return RunGenerate(*generate_settings, options);
+                          }});
+  RegisterClothEdgeCommands(*command.app, options, subcommands);
   AddGlobalFlags(*command.app, options);
-  command.run = [generate, generate_settings, &options] {
-    GRASPOSE_CHECK_INTERNAL(generate->parsed(), "cloth: no subcommand ran");
-    return RunGenerate(*generate_settings, options);
+  command.run = [subcommands] {
+    for (const ClothSubcommand& subcommand : *subcommands) {
+      if (subcommand.app->parsed()) return subcommand.run();
+    }
+    GRASPOSE_CHECK_INTERNAL(false, "cloth: no subcommand ran");
+    return CommandResult{};
   };
   return command;
 }

@@ -70,13 +70,6 @@ void Serialize(Archive& a, DepthSensorConfig& c) {
   a.Field("edge_flying_probability", c.edge_flying_probability);
 }
 template <typename Archive>
-void Serialize(Archive& a, DepthEdgeConfig& c) {
-  a.Field("band_half_width_m", c.band_half_width_m);
-  a.Field("canny_low", c.canny_low);
-  a.Field("canny_high", c.canny_high);
-  a.Field("min_component_px", c.min_component_px);
-}
-template <typename Archive>
 void Serialize(Archive& a, HemColourConfig& c) {
   a.Field("hue_tolerance_deg", c.hue_tolerance_deg);
   a.Field("min_saturation", c.min_saturation);
@@ -314,6 +307,54 @@ ClothDatasetSummary GenerateClothDataset(const ClothDatasetConfig& config, const
   }
   summary.elapsed_s = core::SecondsSince(start);
   return summary;
+}
+
+ClothDatasetIndex ReadClothDataset(const fs::path& dir) {
+  const fs::path file = dir / kDatasetFile;
+  GRASPOSE_CHECK_RUNTIME(fs::is_regular_file(file),
+                         "cloth dataset " << core::Quote(dir.string()) << ": " << kDatasetFile
+                                          << " is missing (film one with graspose cloth "
+                                             "generate)");
+  const json dataset = io::ReadJsonFile(file, "cloth dataset");
+  GRASPOSE_CHECK_RUNTIME(
+      dataset.is_object() && dataset.value("format", "") == kFormat,
+      "cloth dataset " << core::Quote(file.string()) << " is not a " << kFormat << " file");
+  ClothDatasetIndex index;
+  index.dir = dir;
+  std::string field = "camera";
+  try {
+    const json& camera = dataset.at("camera");
+    index.intrinsics.width_px = camera.at("width").get<int>();
+    index.intrinsics.height_px = camera.at("height").get<int>();
+    index.intrinsics.fx = camera.at("fx").get<double>();
+    index.intrinsics.fy = camera.at("fy").get<double>();
+    index.intrinsics.cx = camera.at("cx").get<double>();
+    index.intrinsics.cy = camera.at("cy").get<double>();
+    index.intrinsics.ValidateOrThrow();
+    field = "config.world.cloth.name";
+    index.cloth = dataset.at("config").at("world").at("cloth").at("name").get<std::string>();
+    field = "rounds";
+    index.rounds = static_cast<int>(dataset.at("rounds").size());
+    const json& frames = dataset.at("frames");
+    for (size_t i = 0; i < frames.size(); ++i) {
+      field = "frames[" + std::to_string(i) + "]";
+      ClothDatasetFrame frame;
+      frame.id = frames[i].at("id").get<int>();
+      frame.round = frames[i].at("round").get<int>();
+      frame.angle_deg = frames[i].at("angle_deg").get<double>();
+      frame.z_ee_m = frames[i].at("z_ee_m").get<double>();
+      frame.depth = dir / "frames" / FrameName(frame.id, "depth");
+      frame.labels = dir / "frames" / FrameName(frame.id, "labels");
+      frame.exact = dir / "frames" / FrameName(frame.id, "exact");
+      index.frames.push_back(std::move(frame));
+    }
+  } catch (const std::exception& error) {
+    GRASPOSE_THROW_RUNTIME("cloth dataset " << core::Quote(file.string()) << ": field " << field
+                                            << " is missing or malformed (" << error.what() << ")");
+  }
+  GRASPOSE_CHECK_RUNTIME(!index.frames.empty(),
+                         "cloth dataset " << core::Quote(dir.string()) << " has no frames");
+  return index;
 }
 
 }  // namespace graspose::cloth

@@ -4,6 +4,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "graspose/core/error.h"
+#include "graspose/io/config_archive.h"
 
 namespace graspose::cloth {
 
@@ -29,6 +30,15 @@ void DepthEdgeConfig::ValidateOrThrow() const {
   GRASPOSE_CHECK_ARG(min_component_px >= 0,
                      "DepthEdgeConfig: min_component_px (" << min_component_px << ") must be >= 0");
 }
+
+template <typename Archive>
+void Serialize(Archive& a, DepthEdgeConfig& c) {
+  a.Field("band_half_width_m", c.band_half_width_m);
+  a.Field("canny_low", c.canny_low);
+  a.Field("canny_high", c.canny_high);
+  a.Field("min_component_px", c.min_component_px);
+}
+GRASPOSE_INSTANTIATE_SERIALIZE(DepthEdgeConfig);
 
 cv::Mat DepthInMetres(const cv::Mat& depth) {
   GRASPOSE_CHECK_ARG(!depth.empty(), "the depth image is empty");

@@ -23,6 +23,7 @@
 #include <string>
 #include <vector>
 
+#include "graspose/camera/pinhole_camera.h"
 #include "graspose/cloth/edges/depth_edges.h"
 #include "graspose/cloth/labels/hem_labels.h"
 #include "graspose/cloth/world/cloth_world.h"
@@ -87,6 +88,33 @@ nlohmann::json ToJson(const ClothDatasetSummary& summary);
 ClothDatasetSummary GenerateClothDataset(const ClothDatasetConfig& config,
                                          const std::filesystem::path& out_dir,
                                          const core::ProgressOptions& progress);
+
+/// One frame of a dataset folder, as its JSON lists it.
+struct ClothDatasetFrame {
+  int id = 0;
+  int round = 0;
+  double angle_deg = 0.0;
+  /// The holding gripper's depth in the camera (m).
+  double z_ee_m = 0.0;
+  /// frames/NNNNNN_{depth,labels,exact}.png.
+  std::filesystem::path depth, labels, exact;
+};
+
+/// A dataset folder's index.
+struct ClothDatasetIndex {
+  std::filesystem::path dir;
+  /// The filmed cloth's name.
+  std::string cloth;
+  camera::Intrinsics intrinsics;
+  std::vector<ClothDatasetFrame> frames;
+  /// Rounds filmed.
+  int rounds = 0;
+};
+
+/// Reads `dir`/cloth_dataset.json. Throws std::runtime_error naming the folder when it is not a
+/// cloth dataset (no such file, another format, no frames), and naming the field when one is
+/// malformed.
+ClothDatasetIndex ReadClothDataset(const std::filesystem::path& dir);
 
 /// Label values in NNNNNN_labels.png.
 inline constexpr uint8_t kLabelBackground = 0;

@@ -25,6 +25,10 @@ struct DepthEdgeConfig {
   void ValidateOrThrow() const;
 };
 
+/// Names every field for the config archives (io/config_archive.h).
+template <typename Archive>
+void Serialize(Archive& archive, DepthEdgeConfig& config);
+
 /// The cloth's depth and edges.
 struct DepthEdges {
   /// CV_8UC1, 255 on the pixels kept by the band (the cloth).
