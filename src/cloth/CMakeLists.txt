@@ -1,7 +1,8 @@
 # The cloth pipeline (thesis 3.3.2 and 4.2), one static library a concern. Each room's public
 # headers live in include/graspose/cloth/<room>/ and its tests in tests/cloth/<room>/.
 # Rooms depend one way: edges (depth only, runs on real images) and labels stand alone; world
-# renders the simulated cloth; dataset films it with both.
+# renders the simulated cloth; dataset films it with both; detect (the edge detectors, depth
+# only) builds on edges; train trains and scores them on datasets.
 add_subdirectory(edges)
 add_subdirectory(labels)
 add_subdirectory(world)

@@ -290,8 +290,10 @@ void WriteTrainingCurvePng(const std::vector<MetricsEntry>& entries, const fs::p
                 kBlack, 1, cv::LINE_AA);
   }
   cv::rectangle(image, {left, top}, {right, bottom}, kBlack, 1);
-  cv::putText(image, "step", {(left + right) / 2 - 15, options.height_px - 12}, kFont, kFontScale,
-              kBlack, 1, cv::LINE_AA);
+  cv::putText(
+      image, options.x_label,
+      {(left + right) / 2 - 4 * static_cast<int>(options.x_label.size()), options.height_px - 12},
+      kFont, kFontScale, kBlack, 1, cv::LINE_AA);
   if (options.log_scale) {
     cv::putText(image, "log scale", {8, top - 6 > 10 ? top - 6 : 12}, kFont, kFontScale, kBlack, 1,
                 cv::LINE_AA);

@@ -106,7 +106,7 @@ struct EdgesOptions {
   std::string camera;
   double z_ee_m = 0.0;
   double beta = 0.6;
-  int max_local_patches = 384;
+  int max_local_patches = 256;
   std::string out = "out/cloth/edges_view";
 };
 
@@ -214,7 +214,7 @@ struct EvalOptions {
   std::vector<std::string> data;
   std::string out;
   double beta = 0.6;
-  int max_local_patches = 384;
+  int max_local_patches = 256;
   bool unsampled = false;
   int max_frames = 0;
 };
@@ -239,9 +239,13 @@ CommandResult RunEval(const EvalOptions& settings, const GlobalOptions& options)
   if (!settings.out.empty()) {
     io::WriteJsonFile(fs::path(settings.out) / "edge_eval.json", result.data);
     io::WriteFileAtomically(fs::path(settings.out) / "edge_eval.md", table);
+    const cv::Mat examples = cloth::EdgeExamplesImage(evals);
+    if (!examples.empty()) io::WriteImage(fs::path(settings.out) / "edge_examples.png", examples);
   }
   std::ostringstream text;
-  text << "pixel accuracy on the edges V_d against the exact labels (thesis Table 4.5):\n" << table;
+  text << "pixel accuracy on the edges V_d (thesis Table 4.5), against the exact labels unless "
+          "said:\n"
+       << table;
   for (const cloth::EdgeDatasetEval& e : evals) {
     text << e.cloth << ": silhouette edges " << Percent(e.fused.exact_silhouette)
          << ", edges over another layer " << Percent(e.fused.exact_layered) << " ("
@@ -345,7 +349,8 @@ void RegisterClothEdgeCommands(CLI::App& cloth, GlobalOptions& options,
       "Example:\n"
       "  graspose cloth eval --model out/cloth/edges --data out/cloth/A --data out/cloth/B \\\n"
       "      --out out/cloth/eval --json\n"
-      "Output (with --out): edge_eval.json, edge_eval.md (the table).");
+      "Output (with --out): edge_eval.json, edge_eval.md (the table), edge_examples.png (a few\n"
+      "frames per cloth: classified edges, and right/wrong against the exact labels).");
   eval->add_option("--model", eval_settings->model, "Model folder, or a cloth train folder")
       ->capture_default_str();
   eval->add_option("--data", eval_settings->data, "Cloth dataset folders")->required();

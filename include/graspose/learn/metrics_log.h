@@ -90,6 +90,9 @@ struct TrainingCurveOptions {
   bool log_scale = false;
   /// Title drawn above the plot; "" for none.
   std::string title;
+  /// Label of the x axis (the entries' `step`): "step", or what the plot puts there instead
+  /// ("training frames" for a dataset-size study).
+  std::string x_label = "step";
 
   /// Throws std::invalid_argument naming the field if a size is out of range.
   void ValidateOrThrow() const;

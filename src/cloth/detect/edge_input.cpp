@@ -69,6 +69,20 @@ float CentreDepth(const cv::Mat& depth, cv::Point c, float fallback) {
 
 }  // namespace
 
+cv::Rect LargestPart(const cv::Mat& band) {
+  cv::Mat labels, stats, centroids;
+  const int count = cv::connectedComponentsWithStats(band, labels, stats, centroids, 8, CV_32S);
+  int best = 0;
+  for (int i = 1; i < count; ++i) {
+    if (best == 0 || stats.at<int>(i, cv::CC_STAT_AREA) > stats.at<int>(best, cv::CC_STAT_AREA)) {
+      best = i;
+    }
+  }
+  if (best == 0) return {};
+  return {stats.at<int>(best, cv::CC_STAT_LEFT), stats.at<int>(best, cv::CC_STAT_TOP),
+          stats.at<int>(best, cv::CC_STAT_WIDTH), stats.at<int>(best, cv::CC_STAT_HEIGHT)};
+}
+
 void EdgeInputConfig::ValidateOrThrow() const {
   GRASPOSE_CHECK_ARG(
       local_px_per_m >= 50.0 && local_px_per_m <= 2000.0,
@@ -144,12 +158,14 @@ EdgeFrame PrepareEdgeFrame(const cv::Mat& depth_m, DepthEdges edges, double foca
                                     static_cast<int>(std::lround(q.y)));
   }
 
-  // Global window around the band's centre.
+  // Global window around the cloth: the band's largest part (the free gripper, or anything
+  // else within the band, must not pull the window off the cloth).
   frame.global_scale = config.global_px_per_m * z_ee_m / focal_px;
   const Resampling global = MakeResampling(depth_m.size(), frame.global_scale);
   const cv::Size window(config.global_width_px, config.global_height_px);
-  const double centre_x = (box.x + 0.5 * box.width) * global.sx;
-  const double centre_y = (box.y + 0.5 * box.height) * global.sy;
+  const cv::Rect cloth = LargestPart(edges.band);
+  const double centre_x = (cloth.x + 0.5 * cloth.width) * global.sx;
+  const double centre_y = (cloth.y + 0.5 * cloth.height) * global.sy;
   frame.global_origin = cv::Point(static_cast<int>(std::lround(centre_x - 0.5 * window.width)),
                                   static_cast<int>(std::lround(centre_y - 0.5 * window.height)));
   cv::Mat band_f, edges_f;

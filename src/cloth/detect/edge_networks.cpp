@@ -146,29 +146,43 @@ torch::Tensor LocalPhysicalProbability(const torch::Tensor& logits) {
   return torch::softmax(logits, 1).select(1, kLocalPhysical);
 }
 
-torch::Tensor MultiLabelLoss(const torch::Tensor& logits, const torch::Tensor& targets) {
+torch::Tensor MultiLabelLoss(const torch::Tensor& logits, const torch::Tensor& targets,
+                             MultiLabelWeighting weighting) {
   GRASPOSE_CHECK_ARG(logits.dim() == 4 && logits.sizes() == targets.sizes(),
                      "MultiLabelLoss: logits " << ShapeOf(logits) << " and targets "
                                                << ShapeOf(targets) << " differ");
   const torch::Tensor y = targets.to(logits.dtype());
   // eps per image and class: the fraction of pixels outside the class.
   const torch::Tensor eps = 1.0 - y.mean({2, 3}, true);
+  torch::Tensor negative_weight = (1.0 - eps).expand_as(y);
+  if (weighting == MultiLabelWeighting::kEdgePixels) {
+    GRASPOSE_CHECK_ARG(
+        y.size(1) == kGlobalClasses,
+        "MultiLabelLoss: the edge-pixel weighting needs the 3 classes, got " << ShapeOf(y));
+    // An edge pixel (of either class) is as rare as a positive: on the edge classes it weighs
+    // eps_k as a negative too.
+    const torch::Tensor edge = 1.0 - y.narrow(1, kGlobalBackground, 1);
+    torch::Tensor on_edge = torch::zeros_like(y);
+    on_edge.narrow(1, 0, kGlobalBackground).copy_(edge.expand({-1, kGlobalBackground, -1, -1}));
+    negative_weight = negative_weight + on_edge * (2.0 * eps - 1.0);
+  }
   const torch::Tensor log_s = torch::log_sigmoid(logits);
   const torch::Tensor log_not_s = torch::log_sigmoid(-logits);
-  const torch::Tensor per_pixel = -eps * y * log_s - (1.0 - eps) * (1.0 - y) * log_not_s;
+  const torch::Tensor per_pixel = -eps * y * log_s - negative_weight * (1.0 - y) * log_not_s;
   // Sum over classes, mean over pixels and images.
   return per_pixel.sum(1).mean();
 }
 
 torch::Tensor DeeplySupervisedLoss(const GlobalEdgeOutputs& outputs, const torch::Tensor& targets,
-                                   double lambda) {
+                                   double lambda, MultiLabelWeighting weighting) {
   GRASPOSE_CHECK_ARG(outputs.sides.size() == static_cast<size_t>(kGlobalSupervisedLayers),
                      "DeeplySupervisedLoss: " << outputs.sides.size() << " supervision heads, "
                                               << kGlobalSupervisedLayers << " expected");
   torch::Tensor supervision = torch::zeros({}, outputs.out.options());
-  for (const torch::Tensor& side : outputs.sides)
-    supervision = supervision + MultiLabelLoss(side, targets);
-  return MultiLabelLoss(outputs.out, targets) + lambda * supervision;
+  for (const torch::Tensor& side : outputs.sides) {
+    supervision = supervision + MultiLabelLoss(side, targets, weighting);
+  }
+  return MultiLabelLoss(outputs.out, targets, weighting) + lambda * supervision;
 }
 
 torch::Tensor GlobalPhysicalProbability(const torch::Tensor& logits) {

@@ -1,13 +1,16 @@
 #include "graspose/cloth/train/edge_eval.h"
 
+#include <algorithm>
 #include <chrono>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
 #include <sstream>
 
 #include "graspose/cloth/train/edge_data.h"
 #include "graspose/core/error.h"
 #include "graspose/core/format.h"
+#include "graspose/io/image_io.h"
 
 namespace graspose::cloth {
 
@@ -58,6 +61,32 @@ struct ScoreSum {
   }
 };
 
+constexpr int kExampleHeight = 240;
+
+// One example: the frame's overlay and its right/wrong map, cropped to the cloth, side by side.
+cv::Mat ExamplePair(const ClassifiedEdges& result, const EdgeSample& sample,
+                    const cv::Mat& depth_m) {
+  const cv::Mat overlay = DrawEdgeOverlay(result, depth_m);
+  cv::Mat judged = overlay.clone();
+  const std::vector<cv::Point>& pixels = result.frame.edges.pixels;
+  for (size_t i = 0; i < pixels.size(); ++i) {
+    if (sample.exact[i] == kLabelBackground) continue;
+    const bool right = (sample.exact[i] == kLabelPhysical) == (result.physical[i] != 0);
+    judged.at<cv::Vec3b>(pixels[i]) = right ? cv::Vec3b(255, 255, 255) : cv::Vec3b(255, 0, 255);
+  }
+  cv::Rect box = LargestPart(result.frame.edges.band);
+  const int margin = 8;
+  box = cv::Rect(box.x - margin, box.y - margin, box.width + 2 * margin, box.height + 2 * margin) &
+        cv::Rect(0, 0, overlay.cols, overlay.rows);
+  cv::Mat pair;
+  cv::hconcat(overlay(box), judged(box), pair);
+  const double scale = static_cast<double>(kExampleHeight) / pair.rows;
+  cv::Mat out;
+  cv::resize(pair, out, cv::Size(std::max(1, static_cast<int>(pair.cols * scale)), kExampleHeight),
+             0, 0, cv::INTER_NEAREST);
+  return out;
+}
+
 json ScoresJson(const EdgeScores& s) {
   return {{"colour", s.colour},
           {"exact", s.exact},
@@ -97,7 +126,9 @@ std::vector<EdgeDatasetEval> EvaluateEdgeModel(const EdgeClassifier& model,
     int64_t silhouette_pixels = 0;
     double seconds = 0.0;
     core::ProgressBar bar("scoring " + index.cloth, static_cast<int64_t>(samples.size()), progress);
-    for (const EdgeSample& sample : samples) {
+    std::vector<cv::Mat> examples;
+    for (size_t n = 0; n < samples.size(); ++n) {
+      const EdgeSample& sample = samples[n];
       const auto start = std::chrono::steady_clock::now();
       const ClassifiedEdges result = model.Classify(sample.frame, options.classify);
       seconds += core::SecondsSince(start);
@@ -112,6 +143,16 @@ std::vector<EdgeDatasetEval> EvaluateEdgeModel(const EdgeClassifier& model,
         colour_physical[i] = sample.colour[i] == kLabelPhysical ? 1 : 0;
       }
       agreement.Add(colour_physical, sample.exact);
+      const size_t every =
+          std::max<size_t>(1, samples.size() / static_cast<size_t>(std::max(1, options.examples)));
+      if (options.examples > 0 && n % every == 0 &&
+          static_cast<int>(examples.size()) < 2 * options.examples) {
+        const auto& f = *std::find_if(frames.begin(), frames.end(), [&](const auto& frame) {
+          return frame.id == sample.frame_id;
+        });
+        examples.push_back(ExamplePair(result, sample, io::ReadDepthImage(f.depth)));
+        examples.push_back(cv::Mat(kExampleHeight, 6, CV_8UC3, cv::Scalar(40, 40, 40)));
+      }
       if (options.unsampled) {
         EdgeClassifyOptions all = options.classify;
         all.max_local_patches = 100000;
@@ -128,6 +169,7 @@ std::vector<EdgeDatasetEval> EvaluateEdgeModel(const EdgeClassifier& model,
     eval.fused = fused.Scores();
     if (options.unsampled) eval.fused_unsampled_exact = unsampled.exact.Rate();
     eval.seconds_per_frame = seconds / static_cast<double>(samples.size());
+    if (!examples.empty()) cv::hconcat(examples, eval.examples);
     out.push_back(eval);
   }
   return out;
@@ -152,18 +194,42 @@ json ToJson(const EdgeDatasetEval& e) {
   return out;
 }
 
+cv::Mat EdgeExamplesImage(const std::vector<EdgeDatasetEval>& evals) {
+  int width = 0;
+  for (const EdgeDatasetEval& e : evals) width = std::max(width, e.examples.cols);
+  if (width == 0) return {};
+  constexpr int kLabel = 28;
+  std::vector<cv::Mat> rows;
+  for (const EdgeDatasetEval& e : evals) {
+    cv::Mat row(kLabel + kExampleHeight, width, CV_8UC3, cv::Scalar(40, 40, 40));
+    cv::putText(row,
+                "cloth " + e.cloth + ": global + local " + core::Percent(e.fused.exact) +
+                    " right (white), wrong in magenta",
+                {6, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+    if (!e.examples.empty()) {
+      e.examples.copyTo(row(cv::Rect(0, kLabel, e.examples.cols, kExampleHeight)));
+    }
+    rows.push_back(row);
+  }
+  cv::Mat out;
+  cv::vconcat(rows, out);
+  return out;
+}
+
 std::string EdgeEvalTable(const std::vector<EdgeDatasetEval>& evals) {
   std::ostringstream text;
-  text << "| cloth | frames | local | global | global + local | global + local (colour labels) "
-          "| labels agree | thesis local | thesis global + local |\n"
-       << "|---|---|---|---|---|---|---|---|---|\n";
+  text << "| cloth | frames | local | global | global + local | local, colour labels | global + "
+          "local, colour labels | labels agree | thesis local | thesis global + local |\n"
+       << "|---|---|---|---|---|---|---|---|---|---|\n";
   for (const EdgeDatasetEval& e : evals) {
     const auto thesis = kThesisTable45.find(e.cloth);
+    const bool known = thesis != kThesisTable45.end();
     text << "| " << e.cloth << " | " << e.frames << " | " << core::Percent(e.local.exact) << " | "
          << core::Percent(e.global.exact) << " | " << core::Percent(e.fused.exact) << " | "
-         << core::Percent(e.fused.colour) << " | " << core::Percent(e.label_agreement) << " | "
-         << (thesis != kThesisTable45.end() ? core::Percent(thesis->second.first) : "-") << " | "
-         << (thesis != kThesisTable45.end() ? core::Percent(thesis->second.second) : "-") << " |\n";
+         << core::Percent(e.local.colour) << " | " << core::Percent(e.fused.colour) << " | "
+         << core::Percent(e.label_agreement) << " | "
+         << (known ? core::Percent(thesis->second.first) : "-") << " | "
+         << (known ? core::Percent(thesis->second.second) : "-") << " |\n";
   }
   return text.str();
 }

@@ -34,6 +34,8 @@ namespace {
 
 constexpr core::EnumName<EdgeLabelSource> kLabelSources[] = {{EdgeLabelSource::kColour, "colour"},
                                                              {EdgeLabelSource::kExact, "exact"}};
+constexpr core::EnumName<MultiLabelWeighting> kWeightings[] = {
+    {MultiLabelWeighting::kThesis, "thesis"}, {MultiLabelWeighting::kEdgePixels, "edge_pixels"}};
 constexpr const char* kConfigFile = "edge_train_config.json";
 constexpr const char* kSummaryFile = "edge_train_summary.json";
 constexpr uint64_t kLocalStream = 0x6c6f63616c;
@@ -253,9 +255,10 @@ class GlobalTask : public learn::TrainingTask {
     learn::TrainingStepLosses out;
     out.data_time_s = core::SecondsSince(start);
     const GlobalEdgeOutputs outputs = net_->forward(input, true);
-    out.loss = DeeplySupervisedLoss(outputs, target, context_.config.lambda);
+    const MultiLabelWeighting weighting = context_.config.global_weighting;
+    out.loss = DeeplySupervisedLoss(outputs, target, context_.config.lambda, weighting);
     out.values = {{"loss", out.loss.item<double>()},
-                  {"loss_out", MultiLabelLoss(outputs.out, target).item<double>()}};
+                  {"loss_out", MultiLabelLoss(outputs.out, target, weighting).item<double>()}};
     return out;
   }
 
@@ -272,7 +275,8 @@ class GlobalTask : public learn::TrainingTask {
         targets.push_back(val_targets_[s]);
       }
       const GlobalEdgeOutputs outputs = net_->forward(torch::stack(inputs), true);
-      loss += DeeplySupervisedLoss(outputs, torch::stack(targets), context_.config.lambda)
+      loss += DeeplySupervisedLoss(outputs, torch::stack(targets), context_.config.lambda,
+                                   context_.config.global_weighting)
                   .item<double>() *
               static_cast<double>(last - first);
       const torch::Tensor probability = GlobalPhysicalProbability(outputs.out).contiguous();
@@ -452,6 +456,7 @@ void Serialize(Archive& a, EdgeTrainConfig& c) {
   a.Object("local", c.local);
   a.Object("global", c.global);
   a.Field("lambda", c.lambda);
+  a.Enum("global_weighting", c.global_weighting, kWeightings, "loss weighting");
   a.Field("beta", c.beta);
   a.Enum("labels", c.labels, kLabelSources, "label source");
   a.Field("val_fraction", c.val_fraction);

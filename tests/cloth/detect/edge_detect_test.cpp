@@ -80,6 +80,23 @@ TEST(EdgeLosses, MultiLabelLossWeighsEachClassByItsRarity) {
               2 * MultiLabelLoss(logits, targets).item<double>(), 1e-12);
 }
 
+TEST(EdgeLosses, TheEdgePixelWeightingWeighsTheOtherEdgeClassLikePositives) {
+  // Four pixels: physical, fold, background, background. eps: 3/4, 3/4, 1/2. Logits 0.
+  torch::Tensor targets = torch::zeros({1, 3, 1, 4}, torch::kFloat64);
+  targets[0][kGlobalPhysical][0][0] = 1;
+  targets[0][kGlobalFold][0][1] = 1;
+  targets[0][kGlobalBackground][0][2] = 1;
+  targets[0][kGlobalBackground][0][3] = 1;
+  const torch::Tensor logits = torch::zeros_like(targets);
+  // Thesis: edge pixels 0.75 + 0.25 + 0.5, background pixels 0.25 + 0.25 + 0.5 (times ln 2).
+  EXPECT_NEAR(MultiLabelLoss(logits, targets).item<double>(), (1.5 + 1.5 + 1 + 1) / 4 * kLn2,
+              1e-12);
+  // Edge pixels: the fold pixel weighs 0.75 as a physical negative (and the physical pixel as a
+  // fold negative).
+  EXPECT_NEAR(MultiLabelLoss(logits, targets, MultiLabelWeighting::kEdgePixels).item<double>(),
+              (2.0 + 2.0 + 1 + 1) / 4 * kLn2, 1e-12);
+}
+
 TEST(EdgeLosses, DeepSupervisionAddsLambdaTimesTheNineHeads) {
   torch::manual_seed(3);
   const torch::Tensor targets = (torch::rand({1, 3, 4, 4}) > 0.7).to(torch::kFloat32);
@@ -141,6 +158,19 @@ TEST(EdgeInput, ResamplesEveryDistanceToTheSameMetricScale) {
   // Depth is relative to the gripper: the step reads 0.03 / 0.25 on both.
   EXPECT_NEAR(near.global_input[0].max().item<double>(), 0.12, 1e-3);
   EXPECT_NEAR(far.global_input[0].max().item<double>(), 0.12, 1e-3);
+}
+
+TEST(EdgeInput, TheWindowFollowsTheClothNotOtherThingsInTheBand) {
+  // The free gripper: a 12 px blob at the cloth's depth far to the side.
+  cv::Mat depth = SyntheticDepth(1.0);
+  const EdgeFrame alone = Prepare(1.0);
+  depth(cv::Rect(480, 40, 12, 12)).setTo(1.0);
+  DepthEdgeConfig edges_config;
+  edges_config.min_component_px = 20;
+  const EdgeFrame with_blob = PrepareEdgeFrame(depth, ExtractDepthEdges(depth, 1.0, edges_config),
+                                               365.0, 1.0, 0.25, EdgeInputConfig{});
+  EXPECT_EQ(with_blob.global_origin, alone.global_origin);
+  EXPECT_EQ(LargestPart(with_blob.edges.band), LargestPart(alone.edges.band));
 }
 
 TEST(EdgeInput, PatchesAreRelativeDepthWithTheBackgroundFar) {

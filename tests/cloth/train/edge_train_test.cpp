@@ -168,6 +168,7 @@ TEST_F(EdgeTrainTest, LearnsTheSyntheticEdgesAndWritesAModel) {
   EXPECT_GT(evals[0].silhouette_share, 0.3);
   EXPECT_LT(evals[0].silhouette_share, 1.0);
   EXPECT_THAT(EdgeEvalTable(evals), HasSubstr("| synthetic | 12 |"));
+  EXPECT_FALSE(evals[0].examples.empty());
 }
 
 TEST_F(EdgeTrainTest, AnInterruptedRunResumesExactly) {

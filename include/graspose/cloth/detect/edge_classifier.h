@@ -54,8 +54,9 @@ struct EdgeClassifyOptions {
   /// 0 = global only.
   double beta = 0.6;
   /// Most edge pixels the local detector classifies per frame (the others take the result of
-  /// the nearest classified one in their grid cell), in [1, 100000]. Default 384.
-  int max_local_patches = 384;
+  /// the nearest classified one in their grid cell), in [1, 100000]. Default 256: 109 ms a frame on
+  /// 2 cores against 325 ms for every pixel, for 0.3 points of accuracy (docs/BENCHMARKS.md).
+  int max_local_patches = 256;
   /// Patches per forward pass, in [1, 8192].
   int batch_size = 512;
 

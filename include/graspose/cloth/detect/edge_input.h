@@ -13,9 +13,10 @@
 //     band at depth d, +1 (far) for pixels outside the band or without a reading. d_p is p's
 //     depth (the median of the band pixels within 2 px when p has none, else Z_EE).
 //   Global window: global_width_px x global_height_px pixels (multiples of 16) centred on the
-//     centre of the band's bounding box, three channels: (d - Z_EE) / gamma on the band (0 off
-//     it), the band mask and the edge mask V_d (each 0 or 1; area-resampled: a window pixel is
-//     band when at least half of it is, and edge when any of it is).
+//     bounding box of the band's largest connected part (the cloth; the free gripper or
+//     anything else within the band does not move it), three channels: (d - Z_EE) / gamma on the
+//     band (0 off it), the band mask and the edge mask V_d (each 0 or 1; area-resampled: a window
+//     pixel is band when at least half of it is, and edge when any of it is).
 //
 // Pixels: image pixel (x, y) maps to ((x + 0.5) * scale - 0.5 - origin_x, ...) in a resampled
 // image (OpenCV's resize convention), rounded for the local image and kept fractional for the
@@ -91,6 +92,10 @@ EdgeFrame PrepareEdgeFrame(const cv::Mat& depth_m, DepthEdges edges, double foca
 /// float32. `mirror` flips each patch left-right (a training augmentation).
 torch::Tensor ExtractPatches(const EdgeFrame& frame, const std::vector<int>& indices,
                              const EdgeInputConfig& config, bool mirror = false);
+
+/// The bounding box of the largest 8-connected part of a mask (the cloth in the band); empty
+/// when the mask is.
+cv::Rect LargestPart(const cv::Mat& band);
 
 /// A mask of the image (CV_8UC1, non-zero = set) resampled into the frame's global window as
 /// 0/1 (area resampling; set when any source pixel under it is): CV_8UC1, window size.

@@ -22,7 +22,12 @@
 //            s = sigmoid(logits); eps_k is the fraction of the image's pixels outside class k
 //            (for an edge class, the non-edge pixels, as the thesis says; the background class
 //            gets the same rule, so each class's rare side weighs more). The sum over pixels is
-//            taken as a mean, so the loss does not grow with the window size;
+//            taken as a mean, so the loss does not grow with the window size. The weighting
+//            "edge pixels" (graspose's default) gives the negatives of an edge class that lie on
+//            an edge of the other class the positives' weight eps_k: with the thesis's weights
+//            a fold pixel is one of the physical class's many non-edge negatives (weight
+//            1 - eps, about 0.01), so the loss hardly asks the network to tell physical from
+//            fold, which is all the fusion reads (docs/BENCHMARKS.md, "Cloth edges");
 //   eq. 4.5  L = ML(Y_out) + lambda * sum_{i=1..9} ML(Y_side_i).
 // Fusion (eq. 4.6): Y = beta * y_local + (1 - beta) * y_global, with y_global =
 // s_physical / (s_physical + s_fold), the global detector's physical-vs-fold probability.
@@ -118,12 +123,17 @@ TORCH_MODULE(GlobalEdgeNet);
 torch::Tensor LocalEdgeLoss(const torch::Tensor& logits, const torch::Tensor& targets);
 /// y(p) = P(physical) from local logits [N, 2]: [N].
 torch::Tensor LocalPhysicalProbability(const torch::Tensor& logits);
-/// Eq. 4.3 on logits [B, K, H, W] and 0/1 targets of the same shape (float), eps per image
-/// and class.
-torch::Tensor MultiLabelLoss(const torch::Tensor& logits, const torch::Tensor& targets);
+/// How eq. 4.3 weighs the pixels (see the file comment).
+enum class MultiLabelWeighting { kThesis, kEdgePixels };
+
+/// Eq. 4.3 on logits [B, 3, H, W] and 0/1 targets of the same shape (float; channels physical,
+/// fold, background), eps per image and class.
+torch::Tensor MultiLabelLoss(const torch::Tensor& logits, const torch::Tensor& targets,
+                             MultiLabelWeighting weighting = MultiLabelWeighting::kThesis);
 /// Eq. 4.5: ML(out) + lambda * sum of ML(side). `outputs.sides` must hold the 9 heads.
 torch::Tensor DeeplySupervisedLoss(const GlobalEdgeOutputs& outputs, const torch::Tensor& targets,
-                                   double lambda);
+                                   double lambda,
+                                   MultiLabelWeighting weighting = MultiLabelWeighting::kThesis);
 /// y_global = s_physical / (s_physical + s_fold) from global logits [B, 3, H, W]: [B, H, W].
 torch::Tensor GlobalPhysicalProbability(const torch::Tensor& logits);
 

@@ -8,6 +8,7 @@
 
 #include <filesystem>
 #include <nlohmann/json_fwd.hpp>
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
 
@@ -42,6 +43,10 @@ struct EdgeDatasetEval {
   double fused_unsampled_exact = -1.0;
   /// Mean seconds per frame, band filter to classified edges.
   double seconds_per_frame = 0.0;
+  /// A few frames side by side (EdgeEvalOptions::examples), each cropped to the cloth: the
+  /// classified edges over the depth (physical green, fold red), then the same edges marked
+  /// right (white) or wrong (magenta) against the exact labels. CV_8UC3; empty if none.
+  cv::Mat examples;
 };
 
 struct EdgeEvalOptions {
@@ -50,6 +55,8 @@ struct EdgeEvalOptions {
   bool unsampled = false;
   /// Frames per dataset scored, 0 = all (spread evenly).
   int max_frames = 0;
+  /// Frames per dataset drawn into EdgeDatasetEval::examples (spread evenly), >= 0.
+  int examples = 4;
   int threads = 0;
 };
 
@@ -60,6 +67,9 @@ std::vector<EdgeDatasetEval> EvaluateEdgeModel(const EdgeClassifier& model,
                                                const core::ProgressOptions& progress);
 
 nlohmann::json ToJson(const EdgeDatasetEval& eval);
+
+/// The datasets' example strips stacked, each row labelled with its cloth. Empty if none.
+cv::Mat EdgeExamplesImage(const std::vector<EdgeDatasetEval>& evals);
 
 /// Table 4.5 beside the thesis's numbers, as Markdown: cloth, local, global + local (exact and
 /// colour labels), the thesis's local and global + local where the cloth is one of A-D.

@@ -67,6 +67,9 @@ struct EdgeTrainConfig {
   DetectorTrainConfig global = GlobalDefaults();
   /// Weight lambda of the deep supervision (eq. 4.5), in [0, 1]. Thesis: 1.
   double lambda = 1.0;
+  /// Weighting of the global detector's loss (edge_networks.h): "edge_pixels" (default) or
+  /// "thesis" (eq. 4.3 as written).
+  MultiLabelWeighting global_weighting = MultiLabelWeighting::kEdgePixels;
   /// Fusion weight beta for the validation's fused accuracy, in [0, 1]. Thesis: 0.6.
   double beta = 0.6;
   /// Labels trained on.
