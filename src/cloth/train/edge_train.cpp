@@ -69,12 +69,6 @@ std::pair<torch::Tensor, torch::Tensor> PatchBatch(const std::vector<EdgeSample>
   return {patches, targets};
 }
 
-std::map<std::string, double> ToMap(const json& metrics) {
-  std::map<std::string, double> out;
-  for (const auto& item : metrics.items()) out[item.key()] = item.value().get<double>();
-  return out;
-}
-
 // The parts both detectors' tasks share: data, config, output, summary.
 struct TrainContext {
   const EdgeTrainConfig& config;
