@@ -35,6 +35,17 @@ fs::path ModelFolder(const std::string& path) {
   return dir;
 }
 
+// The edge classifier batches its patches, so unlike a single pose estimate it gains from every
+// core (docs/BENCHMARKS.md, "Cloth edges": 2 threads ~1.7x one): --threads 0 is one per core.
+constexpr const char* kEdgeThreadsHelp = "libtorch threads (0: one per core)";
+
+void SetUpEdgeThreads(const GlobalOptions& options) {
+  learn::TorchConfig torch_config;
+  torch_config.device = "cpu";
+  torch_config.threads = options.threads;
+  learn::SetUpTorch(torch_config);
+}
+
 core::ProgressOptions Progress(const GlobalOptions& options) {
   core::ProgressOptions progress;
   progress.quiet = options.quiet;
@@ -117,7 +128,7 @@ struct DepthInput {
 };
 
 CommandResult RunEdges(const EdgesOptions& settings, const GlobalOptions& options) {
-  ApplyInferenceThreads(options);
+  SetUpEdgeThreads(options);
   const cloth::EdgeClassifier model = cloth::EdgeClassifier::Load(ModelFolder(settings.model));
   cloth::EdgeClassifyOptions classify;
   classify.beta = settings.beta;
@@ -220,7 +231,7 @@ struct EvalOptions {
 };
 
 CommandResult RunEval(const EvalOptions& settings, const GlobalOptions& options) {
-  ApplyInferenceThreads(options);
+  SetUpEdgeThreads(options);
   const cloth::EdgeClassifier model = cloth::EdgeClassifier::Load(ModelFolder(settings.model));
   cloth::EdgeEvalOptions eval;
   eval.classify.beta = settings.beta;
@@ -336,7 +347,7 @@ void RegisterClothEdgeCommands(CLI::App& cloth, GlobalOptions& options,
       ->capture_default_str();
   edges->add_option("--out", edges_settings->out, "Output folder")->capture_default_str();
   AddGlobalFlags(*edges, options);
-  DescribeThreads(*edges, kInferenceThreadsHelp);
+  DescribeThreads(*edges, kEdgeThreadsHelp);
   subcommands->push_back(
       {edges, [edges_settings, &options] { return RunEdges(*edges_settings, options); }});
 
@@ -367,7 +378,7 @@ void RegisterClothEdgeCommands(CLI::App& cloth, GlobalOptions& options,
   eval->add_option("--max-frames", eval_settings->max_frames, "Frames per dataset (0: all)")
       ->check(AtLeast(0));
   AddGlobalFlags(*eval, options);
-  DescribeThreads(*eval, kInferenceThreadsHelp);
+  DescribeThreads(*eval, kEdgeThreadsHelp);
   subcommands->push_back(
       {eval, [eval_settings, &options] { return RunEval(*eval_settings, options); }});
 }
