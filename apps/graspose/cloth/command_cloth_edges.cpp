@@ -1,5 +1,7 @@
 // graspose cloth train | edges | eval: the edge detectors of thesis 4.2.4 (training on cloth
 // datasets, classifying real or simulated depth images, and Table 4.5).
+#include <ATen/Parallel.h>
+
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -12,6 +14,7 @@
 #include "graspose/cloth/train/edge_train.h"
 #include "graspose/core/error.h"
 #include "graspose/core/format.h"
+#include "graspose/core/process.h"
 #include "graspose/io/atomic_file.h"
 #include "graspose/io/camera_file.h"
 #include "graspose/io/config_archive.h"
@@ -40,10 +43,7 @@ fs::path ModelFolder(const std::string& path) {
 constexpr const char* kEdgeThreadsHelp = "libtorch threads (0: one per core)";
 
 void SetUpEdgeThreads(const GlobalOptions& options) {
-  learn::TorchConfig torch_config;
-  torch_config.device = "cpu";
-  torch_config.threads = options.threads;
-  learn::SetUpTorch(torch_config);
+  at::set_num_threads(options.threads > 0 ? options.threads : core::HardwareThreads());
 }
 
 core::ProgressOptions Progress(const GlobalOptions& options) {
