@@ -78,19 +78,62 @@ struct TrainContext {
   fs::path model_dir;
 };
 
-learn::CheckpointManifest MakeManifest(const TrainContext& context, const char* model) {
-  learn::CheckpointManifest manifest;
-  manifest.model = model;
-  manifest.config = io::WriteConfig(context.config.model);
-  manifest.seed = static_cast<uint64_t>(context.config.seed);
-  manifest.dataset_fingerprint = context.fingerprint;
-  return manifest;
-}
+// What both detectors' tasks share: the validation's metrics and log line, and saving the
+// best model under model/<name> with its manifest.
+class DetectorTask : public learn::TrainingTask {
+ public:
+  DetectorTask(const TrainContext& context, torch::nn::Module& module, std::string name,
+               const char* model, DetectorTrainResult& result)
+      : context_(context),
+        module_(module),
+        name_(std::move(name)),
+        model_(model),
+        result_(result) {}
 
-class LocalTask : public learn::TrainingTask {
+  void OnImprovement(int64_t step, const std::map<std::string, double>& metrics) override {
+    learn::CheckpointManifest manifest = Manifest();
+    manifest.step = step;
+    manifest.epoch = EpochOf(step);
+    for (const auto& [key, value] : metrics) manifest.metrics[key] = value;
+    learn::SaveCheckpoint(context_.model_dir / name_, module_, nullptr, manifest);
+  }
+
+  learn::CheckpointManifest Manifest() const override {
+    learn::CheckpointManifest manifest;
+    manifest.model = model_;
+    manifest.config = io::WriteConfig(context_.config.model);
+    manifest.seed = static_cast<uint64_t>(context_.config.seed);
+    manifest.dataset_fingerprint = context_.fingerprint;
+    return manifest;
+  }
+
+ protected:
+  // The metrics of a validation (mean loss, accuracy against the trained-on and the exact
+  // labels), logged as one line.
+  std::map<std::string, double> Metrics(int64_t step, double loss, const EdgeAccuracy& trained_on,
+                                        const EdgeAccuracy& exact) {
+    result_.last_accuracy = trained_on.Rate();
+    GRASPOSE_LOG(kInfo) << "cloth train: " << name_ << " detector, step " << step << ": val loss "
+                        << Fixed(loss, 4) << ", accuracy " << Percent(trained_on.Rate())
+                        << " (exact labels " << Percent(exact.Rate()) << ")";
+    return {{"val_loss", loss},
+            {"val_accuracy", trained_on.Rate()},
+            {"val_accuracy_exact", exact.Rate()}};
+  }
+
+  const TrainContext& context_;
+
+ private:
+  torch::nn::Module& module_;
+  std::string name_;
+  const char* model_;
+  DetectorTrainResult& result_;
+};
+
+class LocalTask : public DetectorTask {
  public:
   LocalTask(const TrainContext& context, LocalEdgeNet net, DetectorTrainResult& result)
-      : context_(context), net_(std::move(net)), result_(result) {
+      : DetectorTask(context, *net, "local", kLocalEdgeModelName, result), net_(std::move(net)) {
     const EdgeLabelSource source = context.config.labels;
     for (size_t s = 0; s < context.train.size(); ++s) {
       const std::vector<uint8_t>& labels = LabelsOf(context.train[s], source);
@@ -151,7 +194,6 @@ class LocalTask : public learn::TrainingTask {
     net_->eval();
     double loss = 0.0;
     EdgeAccuracy trained_on, exact;
-    const std::vector<bool> no_mirror(val_pixels_.size(), false);
     constexpr size_t kChunk = 512;
     for (size_t first = 0; first < val_pixels_.size(); first += kChunk) {
       const size_t last = std::min(val_pixels_.size(), first + kChunk);
@@ -172,28 +214,8 @@ class LocalTask : public learn::TrainingTask {
       }
     }
     net_->train();
-    const std::map<std::string, double> metrics = {
-        {"val_loss", loss / std::max<size_t>(1, val_pixels_.size())},
-        {"val_accuracy", trained_on.Rate()},
-        {"val_accuracy_exact", exact.Rate()}};
-    result_.last_accuracy = trained_on.Rate();
-    GRASPOSE_LOG(kInfo) << "cloth train: local detector, step " << step << ": val loss "
-                        << Fixed(metrics.at("val_loss"), 4) << ", accuracy "
-                        << Percent(trained_on.Rate()) << " (exact labels " << Percent(exact.Rate())
-                        << ")";
-    return metrics;
-  }
-
-  void OnImprovement(int64_t step, const std::map<std::string, double>& metrics) override {
-    learn::CheckpointManifest manifest = Manifest();
-    manifest.step = step;
-    manifest.epoch = EpochOf(step);
-    for (const auto& [name, value] : metrics) manifest.metrics[name] = value;
-    learn::SaveCheckpoint(context_.model_dir / "local", *net_, nullptr, manifest);
-  }
-
-  learn::CheckpointManifest Manifest() const override {
-    return MakeManifest(context_, kLocalEdgeModelName);
+    return Metrics(step, loss / static_cast<double>(std::max<size_t>(1, val_pixels_.size())),
+                   trained_on, exact);
   }
 
   int64_t EpochOf(int64_t step) const override {
@@ -205,17 +227,15 @@ class LocalTask : public learn::TrainingTask {
   }
 
  private:
-  const TrainContext& context_;
   LocalEdgeNet net_;
-  DetectorTrainResult& result_;
   std::vector<PixelRef> pixels_;
   std::vector<PixelRef> val_pixels_;
 };
 
-class GlobalTask : public learn::TrainingTask {
+class GlobalTask : public DetectorTask {
  public:
   GlobalTask(const TrainContext& context, GlobalEdgeNet net, DetectorTrainResult& result)
-      : context_(context), net_(std::move(net)), result_(result) {
+      : DetectorTask(context, *net, "global", kGlobalEdgeModelName, result), net_(std::move(net)) {
     for (const EdgeSample& sample : context.train) {
       train_targets_.push_back(GlobalTargets(sample, LabelsOf(sample, context.config.labels),
                                              context.config.model.input));
@@ -290,28 +310,8 @@ class GlobalTask : public learn::TrainingTask {
       }
     }
     net_->train();
-    const std::map<std::string, double> metrics = {
-        {"val_loss", loss / std::max<size_t>(1, context_.val.size())},
-        {"val_accuracy", trained_on.Rate()},
-        {"val_accuracy_exact", exact.Rate()}};
-    result_.last_accuracy = trained_on.Rate();
-    GRASPOSE_LOG(kInfo) << "cloth train: global detector, step " << step << ": val loss "
-                        << Fixed(metrics.at("val_loss"), 4) << ", accuracy "
-                        << Percent(trained_on.Rate()) << " (exact labels " << Percent(exact.Rate())
-                        << ")";
-    return metrics;
-  }
-
-  void OnImprovement(int64_t step, const std::map<std::string, double>& metrics) override {
-    learn::CheckpointManifest manifest = Manifest();
-    manifest.step = step;
-    manifest.epoch = EpochOf(step);
-    for (const auto& [name, value] : metrics) manifest.metrics[name] = value;
-    learn::SaveCheckpoint(context_.model_dir / "global", *net_, nullptr, manifest);
-  }
-
-  learn::CheckpointManifest Manifest() const override {
-    return MakeManifest(context_, kGlobalEdgeModelName);
+    return Metrics(step, loss / static_cast<double>(std::max<size_t>(1, context_.val.size())),
+                   trained_on, exact);
   }
 
   int64_t EpochOf(int64_t step) const override {
@@ -319,9 +319,7 @@ class GlobalTask : public learn::TrainingTask {
   }
 
  private:
-  const TrainContext& context_;
   GlobalEdgeNet net_;
-  DetectorTrainResult& result_;
   std::vector<torch::Tensor> train_targets_;
   std::vector<torch::Tensor> val_targets_;
 };
