@@ -20,10 +20,11 @@ using ::testing::HasSubstr;
 using testing::RunCli;
 using testing::RunResult;
 
-constexpr const char* kCommands[] = {
-    "version", "render-demo", "camera",         "board",       "sim-capture", "capture",
-    "augment", "eval-labels", "bop-info",       "train",       "predict",     "eval",
-    "demo",    "cloth",       "cloth generate", "cloth train", "cloth edges", "cloth eval"};
+constexpr const char* kCommands[] = {"version",     "render-demo", "camera",         "board",
+                                     "sim-capture", "capture",     "augment",        "eval-labels",
+                                     "bop-info",    "train",       "predict",        "eval",
+                                     "demo",        "cloth",       "cloth generate", "cloth train",
+                                     "cloth edges", "cloth eval",  "cloth unfold"};
 
 TEST(Cli, HelpListsSubcommands) {
   const RunResult run = RunCli("--help");
@@ -121,6 +122,34 @@ TEST(Cli, ClothTrainEdgesAndEvalRunEndToEnd) {
   ASSERT_EQ(frames.size(), 1u);
   EXPECT_TRUE(std::filesystem::exists(frames[0].at("overlay").get<std::string>()));
   EXPECT_GT(frames[0].at("edge_pixels").get<int>(), 0);
+  EXPECT_EQ(frames[0].at("corners").size(), 2u);
+
+  // One short unfolding episode with the model, then bad configs: one line naming the value.
+  io::WriteFileAtomically(dir / "unfold.json",
+                          R"({"world": {"image_width_px": 128, "image_height_px": 106,
+                                        "focal_px": 91.25},
+                              "edges": {"min_component_px": 10},
+                              "initial_settle_s": 0.5, "action_settle_s": 0.2})");
+  const RunResult unfold =
+      RunCli("cloth unfold --perception classifier --model " + model + " --config " +
+             (dir / "unfold.json").string() + " --max-actions 1 --quiet --json --out " +
+             (dir / "unfold").string());
+  ASSERT_EQ(unfold.exit_code, 0) << unfold.err;
+  EXPECT_EQ(nlohmann::json::parse(unfold.out).at("attempts"), 1);
+  EXPECT_TRUE(std::filesystem::exists(dir / "unfold" / "episode_1.json"));
+  io::WriteFileAtomically(dir / "zero.json", R"({"max_actions": 0})");
+  const RunResult zero = RunCli("cloth unfold --config " + (dir / "zero.json").string() +
+                                " --out " + (dir / "zero").string());
+  EXPECT_EQ(zero.exit_code, 1);
+  EXPECT_THAT(zero.err, HasSubstr("max_actions (0) must be in [1, 200]"));
+  EXPECT_EQ(std::count(zero.err.begin(), zero.err.end(), '\n'), 1) << zero.err;
+  io::WriteFileAtomically(dir / "reach.json", R"({"free_reach_m": 0.2})");
+  const RunResult reach = RunCli("cloth unfold --config " + (dir / "reach.json").string() +
+                                 " --out " + (dir / "reach").string());
+  EXPECT_THAT(reach.err, HasSubstr("an unreachable gripper pose"));
+  const RunResult other = RunCli("cloth unfold --perception classifier --model " +
+                                 (dir / "none").string() + " --out " + (dir / "o").string());
+  EXPECT_THAT(other.err, HasSubstr("edge_model.json is missing"));
 
   const RunResult eval = RunCli("cloth eval --model " + model + " --data " + data +
                                 " --quiet --json --out " + (dir / "eval").string());

@@ -13,3 +13,7 @@ graspose_test(NAME cloth_edge_detect_test SOURCES detect/edge_detect_test.cpp
               DEPS graspose::cloth_detect opencv_imgproc)
 graspose_test(NAME cloth_edge_train_test SOURCES train/edge_train_test.cpp
               DEPS graspose::cloth_train opencv_imgproc)
+graspose_test(NAME cloth_corner_types_test SOURCES corners/corner_types_test.cpp
+              DEPS graspose::cloth_corners opencv_imgproc)
+graspose_test(NAME cloth_unfold_episode_test SOURCES unfold/unfold_episode_test.cpp
+              DEPS graspose::cloth_unfold opencv_imgproc)

@@ -2,7 +2,9 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <filesystem>
 #include <functional>
+#include <string>
 #include <vector>
 
 #include "command.h"
@@ -15,8 +17,15 @@ struct ClothSubcommand {
   std::function<CommandResult()> run;
 };
 
+/// An edge model folder: `path` itself, or its model/ when `path` is a `cloth train` run folder.
+std::filesystem::path ClothModelFolder(const std::string& path);
+
 /// `cloth train`, `cloth edges` and `cloth eval` (command_cloth_edges.cpp).
 void RegisterClothEdgeCommands(CLI::App& cloth, GlobalOptions& options,
                                std::vector<ClothSubcommand>* subcommands);
+
+/// `cloth unfold` (command_cloth_unfold.cpp).
+void RegisterClothUnfoldCommands(CLI::App& cloth, GlobalOptions& options,
+                                 std::vector<ClothSubcommand>* subcommands);
 
 }  // namespace graspose::app

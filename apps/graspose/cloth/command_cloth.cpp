@@ -117,6 +117,7 @@ Command RegisterClothCommand(CLI::App& parent, GlobalOptions& options) {
                             return RunGenerate(*generate_settings, options);
                           }});
   RegisterClothEdgeCommands(*command.app, options, subcommands);
+  RegisterClothUnfoldCommands(*command.app, options, subcommands);
   AddGlobalFlags(*command.app, options);
   command.run = [subcommands] {
     for (const ClothSubcommand& subcommand : *subcommands) {

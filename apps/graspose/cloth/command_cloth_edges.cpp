@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "cloth/cloth_commands.h"
+#include "graspose/cloth/corners/corner_types.h"
 #include "graspose/cloth/dataset/cloth_dataset.h"
 #include "graspose/cloth/detect/edge_classifier.h"
 #include "graspose/cloth/train/edge_eval.h"
@@ -28,8 +29,9 @@ namespace {
 namespace fs = std::filesystem;
 using core::Percent;
 
-// A run folder's model/ or a model folder itself.
-fs::path ModelFolder(const std::string& path) {
+}  // namespace
+
+fs::path ClothModelFolder(const std::string& path) {
   const fs::path dir(path);
   if (!fs::exists(dir / cloth::kEdgeModelFile) &&
       fs::exists(dir / "model" / cloth::kEdgeModelFile)) {
@@ -37,6 +39,8 @@ fs::path ModelFolder(const std::string& path) {
   }
   return dir;
 }
+
+namespace {
 
 // The edge classifier batches its patches, so unlike a single pose estimate it gains from every
 // core (docs/BENCHMARKS.md, "Cloth edges": 2 threads ~1.7x one): --threads 0 is one per core.
@@ -129,7 +133,7 @@ struct DepthInput {
 
 CommandResult RunEdges(const EdgesOptions& settings, const GlobalOptions& options) {
   SetUpEdgeThreads(options);
-  const cloth::EdgeClassifier model = cloth::EdgeClassifier::Load(ModelFolder(settings.model));
+  const cloth::EdgeClassifier model = cloth::EdgeClassifier::Load(ClothModelFolder(settings.model));
   cloth::EdgeClassifyOptions classify;
   classify.beta = settings.beta;
   classify.max_local_patches = settings.max_local_patches;
@@ -194,8 +198,31 @@ CommandResult RunEdges(const EdgesOptions& settings, const GlobalOptions& option
     }
     const fs::path overlay = fs::path(settings.out) / (input.name + "_edges.png");
     const fs::path json_file = fs::path(settings.out) / (input.name + "_edges.json");
-    io::WriteImage(overlay, cloth::DrawEdgeOverlay(edges, depth_m));
+    // The two lateral corners and their types (thesis 4.2.2), with their 3D points in C.
+    const cloth::DepthEdges& band_edges = edges.frame.edges;
+    const std::array<cloth::LateralCorner, 2> corners = cloth::TypeLateralCorners(
+        band_edges.band,
+        cloth::EdgeLabelImage(band_edges.band.size(), band_edges.pixels, edges.physical),
+        cloth::CornerTypingConfig{});
+    cv::Mat overlay_image = cloth::DrawEdgeOverlay(edges, depth_m);
+    cloth::DrawLateralCorners(overlay_image, corners);
+    io::WriteImage(overlay, overlay_image);
     nlohmann::json frame = cloth::EdgesToJson(edges, intrinsics, depth_m);
+    nlohmann::json corner_list = nlohmann::json::array();
+    const camera::PinholeCamera camera(intrinsics);
+    for (const cloth::LateralCorner& corner : corners) {
+      nlohmann::json entry = cloth::ToJson(corner);
+      const cv::Point grasp = corner.GraspPixel();
+      const std::optional<double> z = cloth::DepthAt(depth_m, grasp, 3, band_edges.band);
+      if (z) {
+        const Eigen::Vector3d p_C = camera.BackProject(Eigen::Vector2d(grasp.x, grasp.y), *z);
+        entry["grasp_point_C"] = {p_C.x(), p_C.y(), p_C.z()};
+      } else {
+        entry["grasp_point_C"] = nullptr;
+      }
+      corner_list.push_back(entry);
+    }
+    frame["lateral_corners"] = corner_list;
     frame["depth"] = input.path.string();
     frame["z_ee_estimated"] = input.z_ee_m <= 0.0;
     io::WriteJsonFile(json_file, frame);
@@ -203,16 +230,20 @@ CommandResult RunEdges(const EdgesOptions& settings, const GlobalOptions& option
     text << input.path.string() << ": " << edges.frame.edges.pixels.size() << " edge pixels, "
          << edges.PhysicalCount() << " physical (green), "
          << edges.frame.edges.pixels.size() - static_cast<size_t>(edges.PhysicalCount())
-         << " fold (red), Z_EE " << core::Fixed(z_ee, 3) << " m"
-         << (input.z_ee_m <= 0.0 ? " (estimated)" : "") << ", " << core::Fixed(ms, 0) << " ms -> "
-         << overlay.string() << "\n";
-    result.data["frames"].push_back({{"depth", input.path.string()},
-                                     {"overlay", overlay.string()},
-                                     {"json", json_file.string()},
-                                     {"edge_pixels", edges.frame.edges.pixels.size()},
-                                     {"physical_pixels", edges.PhysicalCount()},
-                                     {"z_ee_m", z_ee},
-                                     {"milliseconds", ms}});
+         << " fold (red), corners " << cloth::CornerTypeName(corners[0].type) << " (left) / "
+         << cloth::CornerTypeName(corners[1].type) << " (right), Z_EE " << core::Fixed(z_ee, 3)
+         << " m" << (input.z_ee_m <= 0.0 ? " (estimated)" : "") << ", " << core::Fixed(ms, 0)
+         << " ms -> " << overlay.string() << "\n";
+    result.data["frames"].push_back(
+        {{"depth", input.path.string()},
+         {"overlay", overlay.string()},
+         {"json", json_file.string()},
+         {"edge_pixels", edges.frame.edges.pixels.size()},
+         {"physical_pixels", edges.PhysicalCount()},
+         {"z_ee_m", z_ee},
+         {"corners",
+          {cloth::CornerTypeName(corners[0].type), cloth::CornerTypeName(corners[1].type)}},
+         {"milliseconds", ms}});
   }
   result.text = text.str();
   return result;
@@ -232,7 +263,7 @@ struct EvalOptions {
 
 CommandResult RunEval(const EvalOptions& settings, const GlobalOptions& options) {
   SetUpEdgeThreads(options);
-  const cloth::EdgeClassifier model = cloth::EdgeClassifier::Load(ModelFolder(settings.model));
+  const cloth::EdgeClassifier model = cloth::EdgeClassifier::Load(ClothModelFolder(settings.model));
   cloth::EdgeEvalOptions eval;
   eval.classify.beta = settings.beta;
   eval.classify.max_local_patches = settings.max_local_patches;
@@ -315,8 +346,9 @@ void RegisterClothEdgeCommands(CLI::App& cloth, GlobalOptions& options,
   CLI::App* edges = cloth.add_subcommand(
       "edges",
       "Classify the edges of depth images (16-bit mm) as physical (the hem, green) or fold (red) "
-      "with a trained model; writes an overlay PNG and a JSON of the edge pixels with their 3D "
-      "points in the camera frame");
+      "with a trained model, and type the two lateral corners (real, backward, forward_visible, "
+      "forward_hidden, hem); writes an overlay PNG and a JSON of the edge pixels and corners with "
+      "their 3D points in the camera frame");
   edges->footer(
       "Examples:\n"
       "  graspose cloth edges --model out/cloth/edges --depth kinect.png --camera kinect.yml\n"

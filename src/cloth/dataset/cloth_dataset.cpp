@@ -82,6 +82,9 @@ void Serialize(Archive& a, ExactHemConfig& c) {
   a.Field("thick_px", c.thick_px);
   a.Field("samples_per_px", c.samples_per_px);
 }
+GRASPOSE_INSTANTIATE_SERIALIZE(DepthSensorConfig);
+GRASPOSE_INSTANTIATE_SERIALIZE(HemColourConfig);
+GRASPOSE_INSTANTIATE_SERIALIZE(ExactHemConfig);
 template <typename Archive>
 void Serialize(Archive& a, ClothDatasetConfig& c) {
   a.Object("world", c.world);
@@ -165,6 +168,35 @@ json ToJson(const ClothDatasetSummary& s) {
 
 // ----- filming -----
 
+ClothObservation ObserveCloth(ClothWorld& world, const DepthSensorConfig& sensor,
+                              const DepthEdgeConfig& edge_config, const HemColourConfig& hem,
+                              const ExactHemConfig& exact, uint64_t sensor_seed) {
+  ClothObservation look;
+  look.frame = world.Render();
+  look.depth_mm = SimulateDepthSensor(look.frame.depth_m, sensor, sensor_seed);
+  look.X_CG = world.X_WC().inverse() * world.X_WG(Gripper::kHolder);
+  const std::vector<int> loop = world.BorderLoop();
+  const Eigen::Matrix3Xd all = world.ParticlePositions();
+  look.border_W.resize(3, static_cast<Eigen::Index>(loop.size()));
+  for (size_t i = 0; i < loop.size(); ++i)
+    look.border_W.col(static_cast<Eigen::Index>(i)) = all.col(loop[i]);
+  try {
+    look.edges = ExtractDepthEdges(look.depth_mm, look.X_CG.translation().z(), edge_config);
+  } catch (const std::invalid_argument& error) {
+    look.edges_error = error.what();
+    return look;
+  }
+  const cv::Mat hem_mask = SegmentHemColour(look.frame.rgb, world.config().cloth.hem_rgb, hem);
+  const cv::Mat physical = LabelEdgesNear(look.edges->edges, hem_mask, hem.label_radius_px);
+  const cv::Mat exact_hem =
+      ExactHemMask(look.border_W, world.camera(), world.X_WC(), look.frame.depth_m, exact);
+  const cv::Mat exact_physical = look.edges->edges & exact_hem;
+  look.agreement = CompareLabels(physical, exact_physical);
+  look.colour_labels = LabelImage(look.edges->edges, physical);
+  look.exact_labels = LabelImage(look.edges->edges, exact_physical);
+  return look;
+}
+
 ClothDatasetSummary GenerateClothDataset(const ClothDatasetConfig& config, const fs::path& out_dir,
                                          const core::ProgressOptions& progress) {
   const auto start = std::chrono::steady_clock::now();
@@ -228,43 +260,32 @@ ClothDatasetSummary GenerateClothDataset(const ClothDatasetConfig& config, const
                                                 R_turn * X_WG.rotation(), X_WG.translation()));
         world.Settle(config.settle_s);
       }
-      const ClothFrame frame = world.Render();
       const int id = static_cast<int>(dataset["frames"].size() + frames.size());
       const uint64_t sensor_seed = core::Rng(static_cast<uint64_t>(config.seed))
                                        .Fork(kSensorStream)
                                        .Fork(static_cast<uint64_t>(round * 1000 + k))
                                        .engine()();
-      const cv::Mat depth_mm = SimulateDepthSensor(frame.depth_m, config.sensor, sensor_seed);
-      const geometry::RigidTransform X_CG = X_CW * world.X_WG(Gripper::kHolder);
-      DepthEdges edges;
-      try {
-        edges = ExtractDepthEdges(depth_mm, X_CG.translation().z(), config.edges);
-      } catch (const std::invalid_argument& error) {
+      const ClothObservation look =
+          ObserveCloth(world, config.sensor, config.edges, config.hem, config.exact, sensor_seed);
+      if (!look.edges) {
         GRASPOSE_LOG(kWarning) << "cloth dataset: round " << round << " frame " << k
-                               << " skipped: " << error.what();
+                               << " skipped: " << look.edges_error;
         ++summary.skipped_frames;
         bar.Advance(1);
         continue;
       }
-      const cv::Mat hem = SegmentHemColour(frame.rgb, config.world.cloth.hem_rgb, config.hem);
-      const cv::Mat physical = LabelEdgesNear(edges.edges, hem, config.hem.label_radius_px);
-      const std::vector<int> loop = world.BorderLoop();
-      const Eigen::Matrix3Xd all = world.ParticlePositions();
-      Eigen::Matrix3Xd border(3, static_cast<Eigen::Index>(loop.size()));
-      for (size_t i = 0; i < loop.size(); ++i)
-        border.col(static_cast<Eigen::Index>(i)) = all.col(loop[i]);
-      const cv::Mat exact_hem =
-          ExactHemMask(border, world.camera(), world.X_WC(), frame.depth_m, config.exact);
-      const cv::Mat exact = edges.edges & exact_hem;
-      const LabelAgreement agreement = CompareLabels(physical, exact);
+      const LabelAgreement& agreement = look.agreement;
       iou_sum += agreement.iou;
       ++iou_count;
-
+      const Eigen::Matrix3Xd& border = look.border_W;
+      const Eigen::Matrix3Xd all = world.ParticlePositions();
+      const geometry::RigidTransform& X_CG = look.X_CG;
+      const DepthEdges& edges = *look.edges;
       const fs::path frames_dir = out_dir / "frames";
-      io::WriteImage(frames_dir / FrameName(id, "depth"), depth_mm);
-      io::WriteImage(frames_dir / FrameName(id, "rgb"), frame.rgb);
-      io::WriteImage(frames_dir / FrameName(id, "labels"), LabelImage(edges.edges, physical));
-      io::WriteImage(frames_dir / FrameName(id, "exact"), LabelImage(edges.edges, exact));
+      io::WriteImage(frames_dir / FrameName(id, "depth"), look.depth_mm);
+      io::WriteImage(frames_dir / FrameName(id, "rgb"), look.frame.rgb);
+      io::WriteImage(frames_dir / FrameName(id, "labels"), look.colour_labels);
+      io::WriteImage(frames_dir / FrameName(id, "exact"), look.exact_labels);
       Eigen::Matrix3Xd border_C = border;
       for (Eigen::Index i = 0; i < border.cols(); ++i)
         border_C.col(i) = X_CW * Eigen::Vector3d(border.col(i));

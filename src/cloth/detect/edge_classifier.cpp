@@ -272,27 +272,12 @@ json EdgesToJson(const ClassifiedEdges& classified, const camera::Intrinsics& in
     pixels.push_back({p.x, p.y});
     physical.push_back(static_cast<int>(classified.physical[i]));
     probability.push_back(std::round(classified.fused[i] * 1000.0) / 1000.0);
-    std::vector<float> near;
-    for (int dy = -2; dy <= 2; ++dy) {
-      for (int dx = -2; dx <= 2; ++dx) {
-        const cv::Point q(p.x + dx, p.y + dy);
-        if (image.contains(q) && frame.edges.band.at<uint8_t>(q) && depth_m.at<float>(q) > 0.0f) {
-          near.push_back(depth_m.at<float>(q));
-        }
-      }
-    }
-    const bool own =
-        image.contains(p) && frame.edges.band.at<uint8_t>(p) && depth_m.at<float>(p) > 0.0f;
-    if (!own && near.empty()) {
+    const std::optional<double> z = DepthAt(depth_m, p, 2, frame.edges.band);
+    if (!z) {
       points.push_back(nullptr);
       continue;
     }
-    double z = own ? depth_m.at<float>(p) : 0.0;
-    if (!own) {
-      std::nth_element(near.begin(), near.begin() + static_cast<long>(near.size() / 2), near.end());
-      z = near[near.size() / 2];
-    }
-    const Eigen::Vector3d X = camera.BackProject(Eigen::Vector2d(p.x, p.y), z);
+    const Eigen::Vector3d X = camera.BackProject(Eigen::Vector2d(p.x, p.y), *z);
     points.push_back({std::round(X.x() * 1e4) / 1e4, std::round(X.y() * 1e4) / 1e4,
                       std::round(X.z() * 1e4) / 1e4});
   }

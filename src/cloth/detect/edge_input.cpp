@@ -53,18 +53,7 @@ cv::Mat ResampleWindow(const cv::Mat& image, const Resampling& r, cv::Point orig
 
 // The depth a patch is made relative to: the centre's, else the median of band pixels near it.
 float CentreDepth(const cv::Mat& depth, cv::Point c, float fallback) {
-  const cv::Rect image(0, 0, depth.cols, depth.rows);
-  if (image.contains(c) && depth.at<float>(c) > 0.0f) return depth.at<float>(c);
-  std::vector<float> near;
-  for (int dy = -2; dy <= 2; ++dy) {
-    for (int dx = -2; dx <= 2; ++dx) {
-      const cv::Point q(c.x + dx, c.y + dy);
-      if (image.contains(q) && depth.at<float>(q) > 0.0f) near.push_back(depth.at<float>(q));
-    }
-  }
-  if (near.empty()) return fallback;
-  std::nth_element(near.begin(), near.begin() + static_cast<long>(near.size() / 2), near.end());
-  return near[near.size() / 2];
+  return static_cast<float>(DepthAt(depth, c, 2).value_or(fallback));
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 #include "graspose/cloth/edges/depth_edges.h"
 
+#include <algorithm>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 
@@ -113,6 +114,26 @@ DepthEdges ExtractDepthEdges(const cv::Mat& depth, double z_ee_m, const DepthEdg
     return a.y != b.y ? a.y < b.y : a.x < b.x;
   });
   return out;
+}
+
+std::optional<double> DepthAt(const cv::Mat& depth_m, cv::Point pixel, int radius_px,
+                              const cv::Mat& band) {
+  const cv::Rect image(0, 0, depth_m.cols, depth_m.rows);
+  const auto reads = [&](cv::Point q) {
+    return image.contains(q) && depth_m.at<float>(q) > 0.0f &&
+           (band.empty() || band.at<uint8_t>(q) != 0);
+  };
+  if (reads(pixel)) return depth_m.at<float>(pixel);
+  std::vector<float> near;
+  for (int dy = -radius_px; dy <= radius_px; ++dy) {
+    for (int dx = -radius_px; dx <= radius_px; ++dx) {
+      const cv::Point q(pixel.x + dx, pixel.y + dy);
+      if (reads(q)) near.push_back(depth_m.at<float>(q));
+    }
+  }
+  if (near.empty()) return std::nullopt;
+  std::nth_element(near.begin(), near.begin() + static_cast<long>(near.size() / 2), near.end());
+  return near[near.size() / 2];
 }
 
 }  // namespace graspose::cloth

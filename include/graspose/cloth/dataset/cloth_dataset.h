@@ -20,6 +20,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <nlohmann/json_fwd.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -64,6 +65,14 @@ struct ClothDatasetConfig {
 /// Names every field for the config archives (io/config_archive.h).
 template <typename Archive>
 void Serialize(Archive& archive, ClothDatasetConfig& config);
+
+/// The rooms' configs in the config archives (defined with the dataset's).
+template <typename Archive>
+void Serialize(Archive& archive, DepthSensorConfig& config);
+template <typename Archive>
+void Serialize(Archive& archive, HemColourConfig& config);
+template <typename Archive>
+void Serialize(Archive& archive, ExactHemConfig& config);
 
 /// What a run did.
 struct ClothDatasetSummary {
@@ -115,6 +124,31 @@ struct ClothDatasetIndex {
 /// cloth dataset (no such file, another format, no frames), and naming the field when one is
 /// malformed.
 ClothDatasetIndex ReadClothDataset(const std::filesystem::path& dir);
+
+/// One look at the cloth world, as the datasets film it and the unfolding episodes see it.
+struct ClothObservation {
+  /// The exact render (colour for labels only, exact depth, the cloth's mask).
+  ClothFrame frame;
+  /// The sensor's reading (CV_16UC1, mm) and the holding gripper in C.
+  cv::Mat depth_mm;
+  geometry::RigidTransform X_CG;
+  /// The band and edges V_d of the reading; empty when the view has none (`edges_error` says
+  /// why: no cloth in the band, no edges).
+  std::optional<DepthEdges> edges;
+  std::string edges_error;
+  /// Label images of V_d (0 background, 1 fold, 2 physical): from the painted hem's colour and
+  /// from the simulator's border; empty without edges. Their agreement on physical pixels.
+  cv::Mat colour_labels;
+  cv::Mat exact_labels;
+  LabelAgreement agreement;
+  /// The border loop (ClothWorld::BorderLoop order) in W.
+  Eigen::Matrix3Xd border_W;
+};
+
+/// Renders, reads the sensor (noise drawn from `sensor_seed`), finds the edges and labels them.
+ClothObservation ObserveCloth(ClothWorld& world, const DepthSensorConfig& sensor,
+                              const DepthEdgeConfig& edges, const HemColourConfig& hem,
+                              const ExactHemConfig& exact, uint64_t sensor_seed);
 
 /// Label values in NNNNNN_labels.png.
 inline constexpr uint8_t kLabelBackground = 0;

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <opencv2/core.hpp>
+#include <optional>
 #include <vector>
 
 namespace graspose::cloth {
@@ -44,6 +45,12 @@ struct DepthEdges {
 /// than CV_16UC1 / CV_32FC1 (an 8-bit or colour image is not depth), depth that is all zero or
 /// not finite, an empty band ("no cloth within ... of the gripper's depth"), or no edges.
 DepthEdges ExtractDepthEdges(const cv::Mat& depth, double z_ee_m, const DepthEdgeConfig& config);
+
+/// The depth (m) read at `pixel` of `depth_m` (CV_32FC1, m, 0 = no reading): its own reading
+/// when it has one, else the median of the readings within `radius_px` (a square). With a
+/// `band` (CV_8UC1, same size) only the band's pixels count. Empty when none reads.
+std::optional<double> DepthAt(const cv::Mat& depth_m, cv::Point pixel, int radius_px,
+                              const cv::Mat& band = cv::Mat());
 
 /// Depth in metres (CV_32FC1) from a sensor image (CV_16UC1 mm) or a metric one (CV_32FC1,
 /// returned as is). Throws std::invalid_argument for other types.
