@@ -110,8 +110,8 @@ LateralCorner TypeOne(Side side, cv::Point e, const cv::Mat& labels,
   corner.side = side;
   corner.pixel = e;
   const int r = config.outer_radius_px;
-  const cv::Rect roi = cv::Rect(e.x - r, e.y - r, 2 * r + 1, 2 * r + 1) &
-                       cv::Rect(0, 0, labels.cols, labels.rows);
+  const cv::Rect roi =
+      cv::Rect(e.x - r, e.y - r, 2 * r + 1, 2 * r + 1) & cv::Rect(0, 0, labels.cols, labels.rows);
   // The edge pixels of the annulus, near the cloth.
   cv::Mat annulus = cv::Mat::zeros(roi.size(), CV_8UC1);
   for (int y = roi.y; y < roi.br().y; ++y) {
@@ -184,8 +184,7 @@ LateralCorner TypeOne(Side side, cv::Point e, const cv::Mat& labels,
   if (inner_physical >= 0 && outline_edges >= 1) {
     // Folded forward: the flap's hem lies inside the silhouette.
     trace(inner_physical);
-    corner.corner_pixel =
-        FindTurn(corner.hem_path, 2, config.turn_span_px, config.corner_turn_deg);
+    corner.corner_pixel = FindTurn(corner.hem_path, 2, config.turn_span_px, config.corner_turn_deg);
     corner.type = corner.corner_pixel ? CornerType::kForwardVisible : CornerType::kForwardHidden;
   } else if (outline_edges >= 2 && physical_outline == outline_edges) {
     // Two physical edges: a corner when they meet at an angle, else the hem.
@@ -248,27 +247,29 @@ const char* CornerTypeName(CornerType type) {
 }
 
 void CornerTypingConfig::ValidateOrThrow() const {
-  GRASPOSE_CHECK_ARG(inner_radius_px >= 0 && inner_radius_px < outer_radius_px &&
-                         outer_radius_px <= 100,
-                     "CornerTypingConfig: radii (" << inner_radius_px << ", " << outer_radius_px
-                                                   << ") must have 0 <= inner < outer <= 100");
-  GRASPOSE_CHECK_ARG(min_edge_px >= 1 && min_edge_px <= 1000,
-                     "CornerTypingConfig: min_edge_px (" << min_edge_px << ") must be in [1, 1000]");
+  GRASPOSE_CHECK_ARG(
+      inner_radius_px >= 0 && inner_radius_px < outer_radius_px && outer_radius_px <= 100,
+      "CornerTypingConfig: radii (" << inner_radius_px << ", " << outer_radius_px
+                                    << ") must have 0 <= inner < outer <= 100");
+  GRASPOSE_CHECK_ARG(min_edge_px >= 1 && min_edge_px <= 1000, "CornerTypingConfig: min_edge_px ("
+                                                                  << min_edge_px
+                                                                  << ") must be in [1, 1000]");
   GRASPOSE_CHECK_ARG(outline_px >= 0.5 && outline_px <= 10.0,
                      "CornerTypingConfig: outline_px (" << outline_px << ") must be in [0.5, 10]");
-  GRASPOSE_CHECK_ARG(physical_fraction >= 0.0 && physical_fraction <= 1.0,
-                     "CornerTypingConfig: physical_fraction (" << physical_fraction
-                                                               << ") must be in [0, 1]");
+  GRASPOSE_CHECK_ARG(
+      physical_fraction >= 0.0 && physical_fraction <= 1.0,
+      "CornerTypingConfig: physical_fraction (" << physical_fraction << ") must be in [0, 1]");
   GRASPOSE_CHECK_ARG(max_corner_angle_deg >= 30.0 && max_corner_angle_deg <= 180.0,
                      "CornerTypingConfig: max_corner_angle_deg (" << max_corner_angle_deg
                                                                   << ") must be in [30, 180]");
   GRASPOSE_CHECK_ARG(trace_px >= 10 && trace_px <= 2000,
                      "CornerTypingConfig: trace_px (" << trace_px << ") must be in [10, 2000]");
-  GRASPOSE_CHECK_ARG(corner_turn_deg >= 10.0 && corner_turn_deg <= 170.0,
-                     "CornerTypingConfig: corner_turn_deg (" << corner_turn_deg
-                                                             << ") must be in [10, 170]");
-  GRASPOSE_CHECK_ARG(turn_span_px >= 2 && turn_span_px <= 50,
-                     "CornerTypingConfig: turn_span_px (" << turn_span_px << ") must be in [2, 50]");
+  GRASPOSE_CHECK_ARG(
+      corner_turn_deg >= 10.0 && corner_turn_deg <= 170.0,
+      "CornerTypingConfig: corner_turn_deg (" << corner_turn_deg << ") must be in [10, 170]");
+  GRASPOSE_CHECK_ARG(turn_span_px >= 2 && turn_span_px <= 50, "CornerTypingConfig: turn_span_px ("
+                                                                  << turn_span_px
+                                                                  << ") must be in [2, 50]");
 }
 
 cv::Point LateralCorner::GraspPixel() const {
@@ -301,9 +302,9 @@ std::array<LateralCorner, 2> TypeLateralCorners(const cv::Mat& band, const cv::M
 
 cv::Mat EdgeLabelImage(const cv::Size& size, const std::vector<cv::Point>& pixels,
                        const std::vector<uint8_t>& physical) {
-  GRASPOSE_CHECK_ARG(pixels.size() == physical.size(),
-                     "EdgeLabelImage: " << pixels.size() << " pixels but " << physical.size()
-                                        << " decisions");
+  GRASPOSE_CHECK_ARG(
+      pixels.size() == physical.size(),
+      "EdgeLabelImage: " << pixels.size() << " pixels but " << physical.size() << " decisions");
   cv::Mat labels = cv::Mat::zeros(size, CV_8UC1);
   for (size_t k = 0; k < pixels.size(); ++k)
     labels.at<uint8_t>(pixels[k]) = physical[k] ? kPhysical : kFold;
@@ -319,12 +320,10 @@ nlohmann::json ToJson(const LateralCorner& corner) {
                      {"on_outline", edge.on_outline}});
   }
   const cv::Point grasp = corner.GraspPixel();
-  nlohmann::json out = {{"side", SideName(corner.side)},
-                        {"pixel", {corner.pixel.x, corner.pixel.y}},
-                        {"type", CornerTypeName(corner.type)},
-                        {"edges", edges},
-                        {"grasp_pixel", {grasp.x, grasp.y}},
-                        {"hem_path_px", corner.hem_path.size()}};
+  nlohmann::json out = {
+      {"side", SideName(corner.side)},       {"pixel", {corner.pixel.x, corner.pixel.y}},
+      {"type", CornerTypeName(corner.type)}, {"edges", edges},
+      {"grasp_pixel", {grasp.x, grasp.y}},   {"hem_path_px", corner.hem_path.size()}};
   out["corner_pixel"] = corner.corner_pixel
                             ? nlohmann::json{corner.corner_pixel->x, corner.corner_pixel->y}
                             : nlohmann::json(nullptr);
@@ -358,16 +357,16 @@ void DrawLateralCorners(cv::Mat& overlay_bgr, const std::array<LateralCorner, 2>
     for (size_t k = 1; k < corner.hem_path.size(); ++k)
       cv::line(overlay_bgr, corner.hem_path[k - 1], corner.hem_path[k], colour, 1, cv::LINE_AA);
     cv::circle(overlay_bgr, corner.pixel, 9, colour, 2, cv::LINE_AA);
-    if (corner.corner_pixel) cv::drawMarker(overlay_bgr, *corner.corner_pixel, colour,
-                                            cv::MARKER_CROSS, 12, 2);
+    if (corner.corner_pixel)
+      cv::drawMarker(overlay_bgr, *corner.corner_pixel, colour, cv::MARKER_CROSS, 12, 2);
     const std::string name = CornerTypeName(corner.type);
     int baseline = 0;
     const cv::Size text = cv::getTextSize(name, cv::FONT_HERSHEY_SIMPLEX, 0.4, 1, &baseline);
-    const int x = corner.side == Side::kLeft ? std::max(0, corner.pixel.x - 12 - text.width)
-                                             : std::min(overlay_bgr.cols - text.width,
-                                                        corner.pixel.x + 12);
-    cv::putText(overlay_bgr, name, cv::Point(x, corner.pixel.y + 4), cv::FONT_HERSHEY_SIMPLEX,
-                0.4, colour, 1, cv::LINE_AA);
+    const int x = corner.side == Side::kLeft
+                      ? std::max(0, corner.pixel.x - 12 - text.width)
+                      : std::min(overlay_bgr.cols - text.width, corner.pixel.x + 12);
+    cv::putText(overlay_bgr, name, cv::Point(x, corner.pixel.y + 4), cv::FONT_HERSHEY_SIMPLEX, 0.4,
+                colour, 1, cv::LINE_AA);
   }
 }
 

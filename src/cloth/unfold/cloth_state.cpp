@@ -13,9 +13,7 @@ namespace graspose::cloth {
 
 namespace {
 
-double GridDistance(int a, int b, int nx) {
-  return std::hypot(a % nx - b % nx, a / nx - b / nx);
-}
+double GridDistance(int a, int b, int nx) { return std::hypot(a % nx - b % nx, a / nx - b / nx); }
 
 int NearestParticle(const Eigen::Matrix3Xd& particles, const Eigen::Vector3d& p_W) {
   Eigen::Index best = 0;
@@ -27,14 +25,14 @@ int NearestParticle(const Eigen::Matrix3Xd& particles, const Eigen::Vector3d& p_
 
 void ClothStateConfig::ValidateOrThrow() const {
   GRASPOSE_CHECK_ARG(corner_radius_particles >= 0.0 && corner_radius_particles <= 5.0,
-                     "ClothStateConfig: corner_radius_particles ("
-                         << corner_radius_particles << ") must be in [0, 5]");
-  GRASPOSE_CHECK_ARG(visible_tolerance_m > 0.0 && visible_tolerance_m <= 0.1,
-                     "ClothStateConfig: visible_tolerance_m (" << visible_tolerance_m
-                                                               << ") must be in (0, 0.1]");
-  GRASPOSE_CHECK_ARG(min_area_ratio > 0.0 && min_area_ratio <= 1.0,
-                     "ClothStateConfig: min_area_ratio (" << min_area_ratio
-                                                          << ") must be in (0, 1]");
+                     "ClothStateConfig: corner_radius_particles (" << corner_radius_particles
+                                                                   << ") must be in [0, 5]");
+  GRASPOSE_CHECK_ARG(
+      visible_tolerance_m > 0.0 && visible_tolerance_m <= 0.1,
+      "ClothStateConfig: visible_tolerance_m (" << visible_tolerance_m << ") must be in (0, 0.1]");
+  GRASPOSE_CHECK_ARG(
+      min_area_ratio > 0.0 && min_area_ratio <= 1.0,
+      "ClothStateConfig: min_area_ratio (" << min_area_ratio << ") must be in (0, 1]");
 }
 
 std::optional<int> NearCorner(const ClothWorld& world, int index, double radius_particles) {

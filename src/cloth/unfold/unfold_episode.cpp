@@ -58,8 +58,8 @@ geometry::RigidTransform At(const Eigen::Vector3d& p, const Eigen::Matrix3d& R) 
 // What one look gives the planner.
 struct Look {
   ClothObservation observation;
-  cv::Mat band;    // the perception's band (CV_8UC1)
-  cv::Mat labels;  // the perception's labels (0/1/2), empty for the extreme baseline
+  cv::Mat band;     // the perception's band (CV_8UC1)
+  cv::Mat labels;   // the perception's labels (0/1/2), empty for the extreme baseline
   cv::Mat depth_m;  // the sensor's reading in metres
   std::array<LateralCorner, 2> perceived;
   std::array<LateralCorner, 2> exact;
@@ -69,8 +69,8 @@ struct Look {
 
 class Episode {
  public:
-  Episode(const UnfoldConfig& config, UnfoldPerception perception,
-          const EdgeClassifier* classifier, uint64_t seed)
+  Episode(const UnfoldConfig& config, UnfoldPerception perception, const EdgeClassifier* classifier,
+          uint64_t seed)
       : config_(config),
         perception_(perception),
         classifier_(classifier),
@@ -111,8 +111,8 @@ class Episode {
         step.exact[s] = look.exact[s].type;
         step.truth[s] = look.truth[s].type;
       }
-      const bool known = look.truth[0].type != CornerType::kUnknown ||
-                         look.truth[1].type != CornerType::kUnknown;
+      const bool known =
+          look.truth[0].type != CornerType::kUnknown || look.truth[1].type != CornerType::kUnknown;
       if (perception_ != UnfoldPerception::kLateralExtreme && known) {
         ++result_.typed_steps;
         result_.correctly_typed_steps +=
@@ -197,8 +197,8 @@ class Episode {
     if (result_.final_state.spread) {
       Finish(UnfoldFailure::kNone, start);
     } else {
-      const bool stopped = !result_.steps.empty() &&
-                           result_.steps.back().action == UnfoldAction::kUnfold;
+      const bool stopped =
+          !result_.steps.empty() && result_.steps.back().action == UnfoldAction::kUnfold;
       Finish(stopped ? UnfoldFailure::kFalseSpread : UnfoldFailure::kStepLimit, start);
     }
     return std::move(result_);
@@ -216,8 +216,7 @@ class Episode {
 
   Look Observe() {
     Look look;
-    const uint64_t sensor_seed =
-        core::Rng(seed_).Fork(kSensorStream).Fork(++looks_).engine()();
+    const uint64_t sensor_seed = core::Rng(seed_).Fork(kSensorStream).Fork(++looks_).engine()();
     look.observation = ObserveCloth(world_, config_.sensor, config_.edges, config_.hem,
                                     config_.exact, sensor_seed);
     if (!look.observation.edges) return look;
@@ -230,16 +229,15 @@ class Episode {
       case UnfoldPerception::kClassifier: {
         ClassifiedEdges classified;
         try {
-          classified = classifier_->Classify(look.observation.depth_mm,
-                                             world_.camera().intrinsics(),
-                                             look.observation.X_CG.translation().z(),
-                                             config_.classify);
+          classified =
+              classifier_->Classify(look.observation.depth_mm, world_.camera().intrinsics(),
+                                    look.observation.X_CG.translation().z(), config_.classify);
         } catch (const std::invalid_argument&) {
           return look;
         }
         look.band = classified.frame.edges.band;
-        look.labels = EdgeLabelImage(look.band.size(), classified.frame.edges.pixels,
-                                     classified.physical);
+        look.labels =
+            EdgeLabelImage(look.band.size(), classified.frame.edges.pixels, classified.physical);
         look.perceived = TypeLateralCorners(look.band, look.labels, config_.corners);
         break;
       }
@@ -267,9 +265,8 @@ class Episode {
     const std::optional<Eigen::Vector2d> holder =
         world_.camera().Project(look.observation.X_CG.translation());
     const double u = holder ? (*holder)(0) : 0.5 * look.band.cols;
-    const int s = std::abs(look.perceived[0].pixel.x - u) >= std::abs(look.perceived[1].pixel.x - u)
-                      ? 0
-                      : 1;
+    const int s =
+        std::abs(look.perceived[0].pixel.x - u) >= std::abs(look.perceived[1].pixel.x - u) ? 0 : 1;
     PlannedAction plan;
     plan.action = UnfoldAction::kGrasp;
     plan.side = look.perceived[s].side;
@@ -281,8 +278,7 @@ class Episode {
   std::optional<Eigen::Vector3d> PointAt(const Look& look, cv::Point pixel) const {
     const std::optional<double> depth_m = DepthAt(look.depth_m, pixel, 3, look.band);
     if (!depth_m) return std::nullopt;
-    return world_.X_WC() *
-           world_.camera().BackProject(Eigen::Vector2d(pixel.x, pixel.y), *depth_m);
+    return world_.X_WC() * world_.camera().BackProject(Eigen::Vector2d(pixel.x, pixel.y), *depth_m);
   }
 
   bool Reachable(const Eigen::Vector3d& p_W) const {
@@ -307,8 +303,7 @@ class Episode {
     world_.MoveGripper(Gripper::kFree, At(*target, R));
     const Eigen::Matrix3Xd particles = world_.ParticlePositions();
     Eigen::Index nearest = 0;
-    const double d2 =
-        (particles.colwise() - *target).colwise().squaredNorm().minCoeff(&nearest);
+    const double d2 = (particles.colwise() - *target).colwise().squaredNorm().minCoeff(&nearest);
     if (std::sqrt(d2) > config_.grasp_radius_m) {
       ++result_.events.missed_grasps;
       *note = "missed: nothing within the grasp radius";
@@ -360,13 +355,12 @@ class Episode {
     // The direction along the hem that leads towards B.
     const int n = static_cast<int>(loop.size());
     const auto at = [&](int k) { return loop[static_cast<size_t>(((k % n) + n) % n)]; };
-    const int direction = (particles.col(at(best + 1)) - *b).norm() <=
-                                  (particles.col(at(best - 1)) - *b).norm()
-                              ? 1
-                              : -1;
+    const int direction =
+        (particles.col(at(best + 1)) - *b).norm() <= (particles.col(at(best - 1)) - *b).norm() ? 1
+                                                                                               : -1;
     const ClothSpec& cloth = config_.world.cloth;
-    const int max_slide = static_cast<int>(std::ceil(
-        config_.max_slide_sides * std::max(cloth.ParticlesX(), cloth.ParticlesY())));
+    const int max_slide = static_cast<int>(
+        std::ceil(config_.max_slide_sides * std::max(cloth.ParticlesX(), cloth.ParticlesY())));
     const std::array<int, 4> corners = world_.CornerIndices();
     const double outward = plan.side == Side::kLeft ? -1.0 : 1.0;
     int k = best;
@@ -386,8 +380,9 @@ class Episode {
       world_.Settle(0.02);
     }
     const std::optional<int> holder = world_.Held(Gripper::kHolder);
-    if (holder && NearCorner(world_, at(k), config_.state.corner_radius_particles) ==
-                      NearCorner(world_, *holder, config_.state.corner_radius_particles) &&
+    if (holder &&
+        NearCorner(world_, at(k), config_.state.corner_radius_particles) ==
+            NearCorner(world_, *holder, config_.state.corner_radius_particles) &&
         NearCorner(world_, at(k), config_.state.corner_radius_particles)) {
       ++result_.events.slid_to_held;
       *note = "slid to the held corner";
@@ -412,9 +407,9 @@ class Episode {
     if (!Reachable(target)) return false;
     // Out in front first, so that the pulled corner does not drag across the cloth.
     const Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
-    world_.MoveGripper(Gripper::kFree, At(Eigen::Vector3d(target.x(), now.y() - 0.05,
-                                                          0.5 * (now.z() + target.z())),
-                                          R));
+    world_.MoveGripper(
+        Gripper::kFree,
+        At(Eigen::Vector3d(target.x(), now.y() - 0.05, 0.5 * (now.z() + target.z())), R));
     world_.MoveGripper(Gripper::kFree, At(target, R));
     world_.Settle(config_.action_settle_s);
     *note = "pulled to " + std::to_string(config_.taut_fraction * rest) + " m";
@@ -471,14 +466,15 @@ class Episode {
 
   cv::Mat DrawLook(const Look& look, const PlannedAction& plan) const {
     cv::Mat overlay = DrawLabelOverlay(look.observation.depth_mm, look.labels, look.band);
-    if (perception_ != UnfoldPerception::kLateralExtreme) DrawLateralCorners(overlay, look.perceived);
+    if (perception_ != UnfoldPerception::kLateralExtreme)
+      DrawLateralCorners(overlay, look.perceived);
     const cv::Point target = plan.action == UnfoldAction::kFollowEdge && !plan.hem_path.empty()
                                  ? plan.hem_path.back()
                                  : plan.grasp_pixel;
     if (plan.action == UnfoldAction::kGrasp || plan.action == UnfoldAction::kFollowEdge)
       cv::drawMarker(overlay, target, cv::Scalar(255, 255, 255), cv::MARKER_TILTED_CROSS, 14, 2);
-    std::string text = std::to_string(result_.frames.size() + 1) + ": " +
-                       UnfoldActionName(plan.action);
+    std::string text =
+        std::to_string(result_.frames.size() + 1) + ": " + UnfoldActionName(plan.action);
     if (plan.action == UnfoldAction::kGrasp || plan.action == UnfoldAction::kFollowEdge)
       text += std::string(" ") + SideName(plan.side);
     text += "  truth " + std::string(CornerTypeName(look.truth[0].type)) + " / " +
@@ -491,15 +487,15 @@ class Episode {
   cv::Mat DrawAfterUnfold(bool looks_spread) const {
     cv::Mat overlay;
     if (last_check_.edges) {
-      overlay = DrawLabelOverlay(last_check_.depth_mm, last_check_.exact_labels,
-                                 last_check_.edges->band);
+      overlay =
+          DrawLabelOverlay(last_check_.depth_mm, last_check_.exact_labels, last_check_.edges->band);
     } else {
       overlay = cv::Mat::zeros(world_.camera().height_px(), world_.camera().width_px(), CV_8UC3);
     }
     const SpreadState state = EvaluateSpread(world_, config_.state);
     const std::string text = std::to_string(result_.frames.size() + 1) + ": unfolded, " +
-                             (looks_spread ? "looks spread" : "does not look spread") +
-                             "; truth " + (state.spread ? "spread" : "not spread");
+                             (looks_spread ? "looks spread" : "does not look spread") + "; truth " +
+                             (state.spread ? "spread" : "not spread");
     cv::putText(overlay, text, cv::Point(8, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5,
                 state.spread ? cv::Scalar(80, 255, 80) : cv::Scalar(80, 80, 255), 1, cv::LINE_AA);
     return overlay;
@@ -536,9 +532,9 @@ const char* UnfoldActionName(UnfoldAction action) {
 
 PlannedAction PlanUnfoldAction(const std::array<LateralCorner, 2>& corners) {
   PlannedAction plan;
-  for (CornerType wanted : {CornerType::kReal, CornerType::kForwardVisible,
-                            CornerType::kForwardHidden, CornerType::kHem,
-                            CornerType::kFoldedBackward}) {
+  for (CornerType wanted :
+       {CornerType::kReal, CornerType::kForwardVisible, CornerType::kForwardHidden,
+        CornerType::kHem, CornerType::kFoldedBackward}) {
     for (const LateralCorner& corner : corners) {
       if (corner.type != wanted) continue;
       plan.side = corner.side;
@@ -614,13 +610,12 @@ void UnfoldConfig::ValidateOrThrow() const {
   state.ValidateOrThrow();
   classify.ValidateOrThrow();
   CheckRange(max_actions >= 1 && max_actions <= 200, "max_actions", max_actions, "[1, 200]");
-  CheckRange(max_rotations >= 0 && max_rotations <= 50, "max_rotations", max_rotations,
-             "[0, 50]");
+  CheckRange(max_rotations >= 0 && max_rotations <= 50, "max_rotations", max_rotations, "[0, 50]");
   CheckRange(max_shakes >= 0 && max_shakes <= 50, "max_shakes", max_shakes, "[0, 50]");
   CheckRange(max_unfold_attempts >= 1 && max_unfold_attempts <= 20, "max_unfold_attempts",
              max_unfold_attempts, "[1, 20]");
-  CheckRange(initial_settle_s >= 0 && initial_settle_s <= 10, "initial_settle_s",
-             initial_settle_s, "[0, 10]");
+  CheckRange(initial_settle_s >= 0 && initial_settle_s <= 10, "initial_settle_s", initial_settle_s,
+             "[0, 10]");
   CheckRange(action_settle_s >= 0 && action_settle_s <= 10, "action_settle_s", action_settle_s,
              "[0, 10]");
   CheckRange(rotate_deg > 0 && rotate_deg <= 360, "rotate_deg", rotate_deg, "(0, 360]");
@@ -630,8 +625,7 @@ void UnfoldConfig::ValidateOrThrow() const {
   CheckRange(grasp_radius_m > 0 && grasp_radius_m <= 0.1, "grasp_radius_m", grasp_radius_m,
              "(0, 0.1]");
   CheckRange(free_reach_m > 0 && free_reach_m <= 3, "free_reach_m", free_reach_m, "(0, 3]");
-  CheckRange(slide_pull_m >= 0 && slide_pull_m <= 0.05, "slide_pull_m", slide_pull_m,
-             "[0, 0.05]");
+  CheckRange(slide_pull_m >= 0 && slide_pull_m <= 0.05, "slide_pull_m", slide_pull_m, "[0, 0.05]");
   CheckRange(max_slide_sides > 0 && max_slide_sides <= 3, "max_slide_sides", max_slide_sides,
              "(0, 3]");
   CheckRange(taut_fraction > 0 && taut_fraction <= 1, "taut_fraction", taut_fraction, "(0, 1]");
@@ -639,14 +633,12 @@ void UnfoldConfig::ValidateOrThrow() const {
              looks_spread_fill, "(0, 1]");
   const Eigen::Vector3d shoulder = Vec(free_shoulder_m);
   GRASPOSE_CHECK_ARG(shoulder.norm() <= free_reach_m,
-                     "UnfoldConfig: free_shoulder_m (" << shoulder.x() << ", " << shoulder.y()
-                                                       << ", " << shoulder.z()
-                                                       << ") puts the holding point "
-                                                       << shoulder.norm()
-                                                       << " m from the free arm's shoulder, "
-                                                          "beyond its reach free_reach_m ("
-                                                       << free_reach_m
-                                                       << "): an unreachable gripper pose");
+                     "UnfoldConfig: free_shoulder_m ("
+                         << shoulder.x() << ", " << shoulder.y() << ", " << shoulder.z()
+                         << ") puts the holding point " << shoulder.norm()
+                         << " m from the free arm's shoulder, "
+                            "beyond its reach free_reach_m ("
+                         << free_reach_m << "): an unreachable gripper pose");
 }
 
 template <typename Archive>
@@ -761,14 +753,13 @@ cv::Mat UnfoldFilmstrip(const UnfoldEpisode& episode, int columns, int tile_widt
   cv::Mat strip(title_h + rows * tile_h, cols * tile_width_px, CV_8UC3, cv::Scalar(40, 40, 40));
   for (int k = 0; k < count; ++k) {
     cv::Mat tile;
-    cv::resize(episode.frames[static_cast<size_t>(k)], tile, cv::Size(tile_width_px, tile_h), 0,
-               0, cv::INTER_AREA);
+    cv::resize(episode.frames[static_cast<size_t>(k)], tile, cv::Size(tile_width_px, tile_h), 0, 0,
+               cv::INTER_AREA);
     tile.copyTo(strip(cv::Rect((k % cols) * tile_width_px, title_h + (k / cols) * tile_h,
                                tile_width_px, tile_h)));
   }
-  const std::string title = "cloth " + episode.cloth + ", seed " +
-                            std::to_string(episode.seed) + ", " +
-                            UnfoldPerceptionName(episode.perception) + ": " +
+  const std::string title = "cloth " + episode.cloth + ", seed " + std::to_string(episode.seed) +
+                            ", " + UnfoldPerceptionName(episode.perception) + ": " +
                             (episode.success ? "spread" : UnfoldFailureName(episode.failure));
   cv::putText(strip, title, cv::Point(6, 19), cv::FONT_HERSHEY_SIMPLEX, 0.55,
               episode.success ? cv::Scalar(120, 255, 120) : cv::Scalar(120, 120, 255), 1,

@@ -94,8 +94,8 @@ TEST(CornerTypesTest, AStraightPhysicalSideIsTheHem) {
   cv::Mat labels = cv::Mat::zeros(300, 300, CV_8UC1);
   const std::vector<cv::Point> polygon = {{150, 20}, {80, 100}, {80, 200}, {150, 280}, {220, 150}};
   cv::fillPoly(band, std::vector<std::vector<cv::Point>>{polygon}, cv::Scalar(255));
-  cv::polylines(labels, std::vector<std::vector<cv::Point>>{polygon}, true,
-                cv::Scalar(kPhysical), 1);
+  cv::polylines(labels, std::vector<std::vector<cv::Point>>{polygon}, true, cv::Scalar(kPhysical),
+                1);
   const LateralCorner left = TypeLateralCorners(band, labels, CornerTypingConfig{})[0];
   EXPECT_EQ(left.pixel, cv::Point(80, 150));
   EXPECT_EQ(left.type, CornerType::kHem);
@@ -123,7 +123,9 @@ TEST(CornerTypesTest, EdgeLabelImageDrawsTheDecisions) {
   EXPECT_EQ(labels.at<uint8_t>(0, 0), kPhysical);
   EXPECT_EQ(labels.at<uint8_t>(2, 3), kFold);
   EXPECT_EQ(cv::countNonZero(labels), 2);
-  EXPECT_THAT(MessageOf<std::invalid_argument>([] { EdgeLabelImage(cv::Size(4, 3), {{0, 0}}, {}); }),
+  EXPECT_THAT(MessageOf<std::invalid_argument>([] {
+                EdgeLabelImage(cv::Size(4, 3), {{0, 0}}, {});
+              }),
               HasSubstr("1 pixels but 0 decisions"));
 }
 
@@ -138,17 +140,16 @@ TEST(CornerTypesTest, JsonNamesTheType) {
 
 TEST(CornerTypesTest, BadInputNamesTheProblem) {
   const Diamond cloth(kPhysical, kPhysical, kPhysical, kPhysical);
-  EXPECT_THAT(MessageOf<std::invalid_argument>([&] {
-                TypeLateralCorners(cloth.band, cv::Mat::zeros(10, 10, CV_8UC1), {});
-              }),
+  EXPECT_THAT(MessageOf<std::invalid_argument>(
+                  [&] { TypeLateralCorners(cloth.band, cv::Mat::zeros(10, 10, CV_8UC1), {}); }),
               HasSubstr("labels must be CV_8UC1 of the band's size (400 x 340), not 10 x 10"));
-  EXPECT_THAT(MessageOf<std::invalid_argument>([&] {
-                TypeLateralCorners(cv::Mat::zeros(340, 400, CV_8UC1), cloth.labels, {});
-              }),
+  EXPECT_THAT(MessageOf<std::invalid_argument>(
+                  [&] { TypeLateralCorners(cv::Mat::zeros(340, 400, CV_8UC1), cloth.labels, {}); }),
               HasSubstr("the band is empty"));
   CornerTypingConfig config;
   config.inner_radius_px = 20;
-  EXPECT_THAT(MessageOf<std::invalid_argument>([&] { TypeLateralCorners(cloth.band, cloth.labels, config); }),
+  EXPECT_THAT(MessageOf<std::invalid_argument>(
+                  [&] { TypeLateralCorners(cloth.band, cloth.labels, config); }),
               HasSubstr("radii (20, 16)"));
 }
 

@@ -62,7 +62,8 @@ struct PlannedAction {
 
 /// Fig. 4.12: a real corner -> Grasp it; folded forward with its corner visible -> Grasp the
 /// corner; folded forward, hidden, or the hem -> Follow-Edge; folded backward -> Rotate;
-/// neither side typed -> Shake. Where both sides qualify, the earlier rule wins, then the left side.
+/// neither side typed -> Shake. Where both sides qualify, the earlier rule wins, then the left
+/// side.
 PlannedAction PlanUnfoldAction(const std::array<LateralCorner, 2>& corners);
 
 enum class UnfoldPerception { kClassifier, kExactLabels, kLateralExtreme };
@@ -149,11 +150,11 @@ const char* UnfoldFailureName(UnfoldFailure failure);
 
 /// Things that went wrong on the way (counted per episode; an episode may recover).
 struct UnfoldEvents {
-  int unreachable = 0;       ///< grasp or slide points beyond the free arm's reach
-  int missed_grasps = 0;     ///< no particle within grasp_radius_m of the aimed point
-  int missed_hems = 0;       ///< Follow-Edge found no hem particle to pinch
-  int slid_to_held = 0;      ///< Follow-Edge ended at the held corner
-  int not_spread = 0;        ///< an Unfold that did not look spread
+  int unreachable = 0;    ///< grasp or slide points beyond the free arm's reach
+  int missed_grasps = 0;  ///< no particle within grasp_radius_m of the aimed point
+  int missed_hems = 0;    ///< Follow-Edge found no hem particle to pinch
+  int slid_to_held = 0;   ///< Follow-Edge ended at the held corner
+  int not_spread = 0;     ///< an Unfold that did not look spread
 };
 
 /// One step: what the robot saw and did.
