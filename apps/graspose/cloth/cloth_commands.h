@@ -17,6 +17,10 @@ struct ClothSubcommand {
   std::function<CommandResult()> run;
 };
 
+/// libtorch threads for the edge classifier: --threads, or one per core for 0 (it batches its
+/// patches and gains from both cores, docs/BENCHMARKS.md "Cloth edges").
+void SetUpClothThreads(const GlobalOptions& options);
+
 /// An edge model folder: `path` itself, or its model/ when `path` is a `cloth train` run folder.
 std::filesystem::path ClothModelFolder(const std::string& path);
 

@@ -31,6 +31,10 @@ using core::Percent;
 
 }  // namespace
 
+void SetUpClothThreads(const GlobalOptions& options) {
+  at::set_num_threads(options.threads > 0 ? options.threads : core::HardwareThreads());
+}
+
 fs::path ClothModelFolder(const std::string& path) {
   const fs::path dir(path);
   if (!fs::exists(dir / cloth::kEdgeModelFile) &&
@@ -45,10 +49,6 @@ namespace {
 // The edge classifier batches its patches, so unlike a single pose estimate it gains from every
 // core (docs/BENCHMARKS.md, "Cloth edges": 2 threads ~1.7x one): --threads 0 is one per core.
 constexpr const char* kEdgeThreadsHelp = "libtorch threads (0: one per core)";
-
-void SetUpEdgeThreads(const GlobalOptions& options) {
-  at::set_num_threads(options.threads > 0 ? options.threads : core::HardwareThreads());
-}
 
 core::ProgressOptions Progress(const GlobalOptions& options) {
   core::ProgressOptions progress;
@@ -132,7 +132,7 @@ struct DepthInput {
 };
 
 CommandResult RunEdges(const EdgesOptions& settings, const GlobalOptions& options) {
-  SetUpEdgeThreads(options);
+  SetUpClothThreads(options);
   const cloth::EdgeClassifier model = cloth::EdgeClassifier::Load(ClothModelFolder(settings.model));
   cloth::EdgeClassifyOptions classify;
   classify.beta = settings.beta;
@@ -262,7 +262,7 @@ struct EvalOptions {
 };
 
 CommandResult RunEval(const EvalOptions& settings, const GlobalOptions& options) {
-  SetUpEdgeThreads(options);
+  SetUpClothThreads(options);
   const cloth::EdgeClassifier model = cloth::EdgeClassifier::Load(ClothModelFolder(settings.model));
   cloth::EdgeEvalOptions eval;
   eval.classify.beta = settings.beta;

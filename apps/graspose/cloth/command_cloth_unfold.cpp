@@ -1,8 +1,6 @@
 // graspose cloth unfold: the unfolding planner of thesis 4.2.5 in closed loop on the simulated
 // cloth, with the method's perception or a baseline's; writes each episode's JSON, filmstrips
 // and a summary (thesis Table 4.3's outcome cases).
-#include <ATen/Parallel.h>
-
 #include <array>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -38,7 +36,7 @@ struct UnfoldOptions {
 };
 
 CommandResult RunUnfold(const UnfoldOptions& settings, const GlobalOptions& options) {
-  at::set_num_threads(options.threads > 0 ? options.threads : core::HardwareThreads());
+  SetUpClothThreads(options);
   cloth::UnfoldConfig config;
   if (!settings.config.empty()) {
     config = io::ReadConfig<cloth::UnfoldConfig>(io::ReadJsonFile(settings.config), settings.config,
@@ -51,6 +49,7 @@ CommandResult RunUnfold(const UnfoldOptions& settings, const GlobalOptions& opti
   std::optional<cloth::EdgeClassifier> classifier;
   if (perception == cloth::UnfoldPerception::kClassifier)
     classifier.emplace(cloth::EdgeClassifier::Load(ClothModelFolder(settings.model)));
+  config.keep_frames = true;  // the filmstrips need them
   const fs::path out(settings.out);
   fs::create_directories(out);
   io::WriteJsonFile(out / "unfold_config.json", io::WriteConfig(config));
@@ -71,7 +70,6 @@ CommandResult RunUnfold(const UnfoldOptions& settings, const GlobalOptions& opti
     if (fs::exists(json_file)) {
       record = io::ReadJsonFile(json_file);  // resumed: episodes are deterministic
     } else {
-      config.keep_frames = true;
       const cloth::UnfoldEpisode episode =
           cloth::RunUnfoldEpisode(config, perception, classifier ? &*classifier : nullptr, seed);
       record = cloth::ToJson(episode);

@@ -251,13 +251,7 @@ ClothDatasetSummary GenerateClothDataset(const ClothDatasetConfig& config, const
     for (int k = 0; k < config.frames_per_turn; ++k) {
       const double angle_deg = 360.0 * k / config.frames_per_turn;
       if (k > 0) {
-        const geometry::RigidTransform X_WG = world.X_WG(Gripper::kHolder);
-        const Eigen::Matrix3d R_turn =
-            Eigen::AngleAxisd(core::Radians(360.0 / config.frames_per_turn),
-                              Eigen::Vector3d::UnitZ())
-                .toRotationMatrix();
-        world.MoveGripper(Gripper::kHolder, geometry::RigidTransform::FromProjectedRotation(
-                                                R_turn * X_WG.rotation(), X_WG.translation()));
+        world.TurnGripper(Gripper::kHolder, core::Radians(360.0 / config.frames_per_turn));
         world.Settle(config.settle_s);
       }
       const int id = static_cast<int>(dataset["frames"].size() + frames.size());

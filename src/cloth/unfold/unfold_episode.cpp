@@ -193,14 +193,13 @@ class Episode {
       if (done) break;
       result_.steps.push_back(step);
     }
-    result_.final_state = EvaluateSpread(world_, config_.state);
-    if (result_.final_state.spread) {
-      Finish(UnfoldFailure::kNone, start);
-    } else {
-      const bool stopped =
-          !result_.steps.empty() && result_.steps.back().action == UnfoldAction::kUnfold;
-      Finish(stopped ? UnfoldFailure::kFalseSpread : UnfoldFailure::kStepLimit, start);
-    }
+    // Spread is success however the loop ended; otherwise the robot either stopped believing
+    // it spread, or ran out of actions.
+    const bool stopped =
+        !result_.steps.empty() && result_.steps.back().action == UnfoldAction::kUnfold;
+    Finish(UnfoldFailure::kNone, start);
+    if (!result_.success)
+      result_.failure = stopped ? UnfoldFailure::kFalseSpread : UnfoldFailure::kStepLimit;
     return std::move(result_);
   }
 
@@ -438,12 +437,7 @@ class Episode {
   }
 
   void Rotate() {
-    const geometry::RigidTransform X_WG = world_.X_WG(Gripper::kHolder);
-    const Eigen::Matrix3d R_turn =
-        Eigen::AngleAxisd(core::Radians(config_.rotate_deg), Eigen::Vector3d::UnitZ())
-            .toRotationMatrix();
-    world_.MoveGripper(Gripper::kHolder, geometry::RigidTransform::FromProjectedRotation(
-                                             R_turn * X_WG.rotation(), X_WG.translation()));
+    world_.TurnGripper(Gripper::kHolder, core::Radians(config_.rotate_deg));
     world_.Settle(config_.action_settle_s);
   }
 

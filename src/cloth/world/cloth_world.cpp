@@ -394,6 +394,14 @@ void ClothWorld::MoveGripper(Gripper gripper, const geometry::RigidTransform& X_
   }
 }
 
+void ClothWorld::TurnGripper(Gripper gripper, double angle_rad) {
+  const geometry::RigidTransform X_WG_now = X_WG(gripper);
+  const Eigen::Matrix3d R_turn =
+      Eigen::AngleAxisd(angle_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  MoveGripper(gripper, geometry::RigidTransform::FromProjectedRotation(R_turn * X_WG_now.rotation(),
+                                                                       X_WG_now.translation()));
+}
+
 void ClothWorld::Settle(double seconds) {
   GRASPOSE_CHECK_ARG(seconds >= 0.0 && std::isfinite(seconds),
                      "ClothWorld::Settle: seconds (" << seconds << ") must be >= 0");

@@ -153,6 +153,9 @@ class ClothWorld {
   geometry::RigidTransform X_WG(Gripper gripper) const;
   /// Moves `gripper` to X_WG at the configured speeds, stepping the simulation meanwhile.
   void MoveGripper(Gripper gripper, const geometry::RigidTransform& X_WG);
+  /// Turns `gripper` by `angle_rad` about the vertical through it (what it holds turns with
+  /// it), at the configured turning speed.
+  void TurnGripper(Gripper gripper, double angle_rad);
   /// Steps the simulation for `seconds` (>= 0) with the grippers still.
   void Settle(double seconds);
   /// Simulated time (s).
