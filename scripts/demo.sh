@@ -1,18 +1,33 @@
 #!/usr/bin/env bash
-# Sets up a fresh machine (Debian packages + Release build) and runs graspose's main job,
-# `graspose demo`: for each built-in object (drill, pliers, tool) a simulated capture session,
-# automatic labels from the marker board (`capture`), training the APE pose network with the
-# cpu preset (`train`), and evaluation with overlays on a held-out simulated session with
-# another table, lights and camera path (`eval`), ending with the thesis's Tables 4.1 and 4.2.
-# Outputs go under out/demo (or the folder given as the first argument); rerunning resumes.
-#   GRASPOSE_DEMO_OBJECTS=drill scripts/demo.sh     one object only
-#   GRASPOSE_DEMO_ARGS="--frames 120 --steps 200"   any other `graspose demo` options
+# Sets up a fresh machine (Debian packages + Release build) and runs graspose's main job, one
+# demo per pipeline, each resuming when rerun:
+#  - rigid (`graspose demo`): for each built-in object (drill, pliers, tool) a simulated capture
+#    session, automatic labels from the marker board (`capture`), training the APE pose network
+#    with the cpu preset (`train`), and evaluation with overlays on a held-out simulated session
+#    with another table, lights and camera path (`eval`), ending with the thesis's Tables 4.1
+#    and 4.2; outputs under OUT/rigid (about 30 minutes on 2 cores).
+#  - cloth (`graspose cloth demo`): film the simulated hanging cloths, train the edge detectors,
+#    score them and unfold each cloth in closed loop, ending with the thesis's Tables 4.3-4.5;
+#    outputs under OUT/cloth (about 45 minutes on 2 cores).
+# Usage: scripts/demo.sh [rigid|cloth|all] [OUT]     (default: all, out/demo)
+#   GRASPOSE_DEMO_OBJECTS=drill scripts/demo.sh rigid   one object only
+#   GRASPOSE_DEMO_ARGS="--frames 120 --steps 200"       any other `graspose demo` options
 set -euo pipefail
 cd "$(dirname "$0")/.."
+pipeline="all"
+case "${1:-}" in
+  rigid | cloth | all) pipeline="$1"; shift ;;
+esac
+out="${1:-out/demo}"
 scripts/setup.sh
 graspose="${GRASPOSE_BUILD_DIR:-build}/apps/graspose/graspose"
-out="${1:-out/demo}"
-objects="${GRASPOSE_DEMO_OBJECTS:-drill,pliers,tool}"
-# shellcheck disable=SC2086
-"$graspose" demo --out "$out" --objects "$objects" ${GRASPOSE_DEMO_ARGS:-}
-echo "demo: outputs in $out (demo_report.md, <object>/eval/overlays, <object>/model)"
+if [[ "$pipeline" == rigid || "$pipeline" == all ]]; then
+  objects="${GRASPOSE_DEMO_OBJECTS:-drill,pliers,tool}"
+  # shellcheck disable=SC2086
+  "$graspose" demo --out "$out/rigid" --objects "$objects" ${GRASPOSE_DEMO_ARGS:-}
+  echo "rigid demo: outputs in $out/rigid (demo_report.md, <object>/eval/overlays, <object>/model)"
+fi
+if [[ "$pipeline" == cloth || "$pipeline" == all ]]; then
+  "$graspose" cloth demo --out "$out/cloth"
+  echo "cloth demo: outputs in $out/cloth (cloth_demo_report.md, unfold/*/episode_*.png)"
+fi

@@ -6,7 +6,8 @@ add_executable(graspose
   rigid/command_board.cpp rigid/command_sim_capture.cpp rigid/command_capture.cpp
   rigid/command_augment.cpp rigid/command_eval_labels.cpp rigid/command_train.cpp
   rigid/command_predict.cpp rigid/command_eval.cpp rigid/command_demo.cpp
-  cloth/command_cloth.cpp cloth/command_cloth_edges.cpp cloth/command_cloth_unfold.cpp)
+  cloth/command_cloth.cpp cloth/command_cloth_edges.cpp cloth/command_cloth_unfold.cpp
+  cloth/command_cloth_demo.cpp)
 target_include_directories(graspose PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(graspose PRIVATE graspose::core graspose::io graspose::sim
                                        graspose::rigid_board graspose::rigid_capture

@@ -288,10 +288,67 @@ World World::FromXmlFile(const std::filesystem::path& path, const WorldOptions& 
 const std::string& World::source_name() const { return state_->source_name; }
 uint64_t World::unique_id() const { return state_->unique_id; }
 
+namespace {
+
+// qfrc_applied = the joint springs' forces at the current state.
+void ApplyJointSprings(const internal::WorldState& state) {
+  const mjModel* m = state.model;
+  mjData* d = state.data;
+  mju_zero(d->qfrc_applied, m->nv);
+  for (const internal::WorldState::Spring& spring : state.springs) {
+    double length = 0.0, speed = 0.0;
+    for (const auto& term : spring.terms) {
+      length += term.coef * (d->qpos[term.qpos] - m->qpos0[term.qpos]);
+      speed += term.coef * d->qvel[term.dof];
+    }
+    const double force = -spring.stiffness * length - spring.damping * speed;
+    for (const auto& term : spring.terms) d->qfrc_applied[term.dof] += term.coef * force;
+  }
+}
+
+}  // namespace
+
 void World::Step(int steps) {
   GRASPOSE_CHECK_ARG(steps >= 0, "Step: steps (" << steps << ") must be >= 0");
   CallScope scope(*state_);
-  for (int i = 0; i < steps; ++i) mj_step(state_->model, state_->data);
+  for (int i = 0; i < steps; ++i) {
+    if (!state_->springs.empty()) ApplyJointSprings(*state_);
+    mj_step(state_->model, state_->data);
+  }
+}
+
+void World::SetJointSprings(const std::vector<JointSpring>& springs) {
+  const mjModel* m = state_->model;
+  std::vector<internal::WorldState::Spring> resolved;
+  resolved.reserve(springs.size());
+  for (size_t k = 0; k < springs.size(); ++k) {
+    const JointSpring& spring = springs[k];
+    GRASPOSE_CHECK_ARG(!spring.joints.empty(), "SetJointSprings: spring " << k << " has no joints");
+    GRASPOSE_CHECK_ARG(std::isfinite(spring.stiffness) && spring.stiffness >= 0.0 &&
+                           std::isfinite(spring.damping) && spring.damping >= 0.0,
+                       "SetJointSprings: spring " << k << " has stiffness " << spring.stiffness
+                                                  << " and damping " << spring.damping
+                                                  << "; both must be finite and >= 0");
+    internal::WorldState::Spring out;
+    out.stiffness = spring.stiffness;
+    out.damping = spring.damping;
+    for (const auto& [joint, coef] : spring.joints) {
+      GRASPOSE_CHECK_ARG(joint >= 0 && joint < m->njnt, "SetJointSprings: spring "
+                                                            << k << " names joint id " << joint
+                                                            << ", not in [0, " << m->njnt << ")");
+      GRASPOSE_CHECK_ARG(m->jnt_type[joint] == mjJNT_HINGE || m->jnt_type[joint] == mjJNT_SLIDE,
+                         "SetJointSprings: spring " << k << ": joint id " << joint
+                                                    << " is a ball or free joint; only hinge and "
+                                                       "slide joints have one position");
+      GRASPOSE_CHECK_ARG(std::isfinite(coef), "SetJointSprings: spring "
+                                                  << k << ": the coefficient of joint id " << joint
+                                                  << " (" << coef << ") must be finite");
+      out.terms.push_back({m->jnt_qposadr[joint], m->jnt_dofadr[joint], coef});
+    }
+    resolved.push_back(std::move(out));
+  }
+  state_->springs = std::move(resolved);
+  if (state_->springs.empty()) mju_zero(state_->data->qfrc_applied, m->nv);
 }
 
 void World::Forward() {

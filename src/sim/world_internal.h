@@ -32,6 +32,16 @@ struct WorldState : public WarningSink {
   /// Messages delivered through the handler during the current call (see World::Step).
   int64_t messages_in_call = 0;
   std::vector<std::string> recent_warnings;
+  /// World::SetJointSprings's springs, resolved to (qpos address, dof address, coefficient).
+  struct Term {
+    int qpos = 0, dof = 0;
+    double coef = 0.0;
+  };
+  struct Spring {
+    std::vector<Term> terms;
+    double stiffness = 0.0, damping = 0.0;
+  };
+  std::vector<Spring> springs;
 };
 
 /// Most messages kept in WorldState::recent_warnings.

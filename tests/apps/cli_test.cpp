@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdio>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include "graspose/io/atomic_file.h"
@@ -24,7 +25,7 @@ constexpr const char* kCommands[] = {"version",     "render-demo", "camera",    
                                      "sim-capture", "capture",     "augment",        "eval-labels",
                                      "bop-info",    "train",       "predict",        "eval",
                                      "demo",        "cloth",       "cloth generate", "cloth train",
-                                     "cloth edges", "cloth eval",  "cloth unfold"};
+                                     "cloth edges", "cloth eval",  "cloth unfold",   "cloth demo"};
 
 TEST(Cli, HelpListsSubcommands) {
   const RunResult run = RunCli("--help");
@@ -130,12 +131,15 @@ TEST(Cli, ClothTrainEdgesAndEvalRunEndToEnd) {
                                         "focal_px": 91.25},
                               "edges": {"min_component_px": 10},
                               "initial_settle_s": 0.5, "action_settle_s": 0.2})");
+  io::WriteFileAtomically(dir / "small_cloth.json",
+                          R"({"name": "small", "width_m": 0.27, "height_m": 0.27})");
   const RunResult unfold =
       RunCli("cloth unfold --perception classifier --model " + model + " --config " +
-             (dir / "unfold.json").string() + " --max-actions 1 --quiet --json --out " +
-             (dir / "unfold").string());
+             (dir / "unfold.json").string() + " --cloth " + (dir / "small_cloth.json").string() +
+             " --max-actions 1 --workers 2 --quiet --json --out " + (dir / "unfold").string());
   ASSERT_EQ(unfold.exit_code, 0) << unfold.err;
   EXPECT_EQ(nlohmann::json::parse(unfold.out).at("attempts"), 1);
+  EXPECT_EQ(nlohmann::json::parse(unfold.out).at("cloth"), "small");
   EXPECT_TRUE(std::filesystem::exists(dir / "unfold" / "episode_1.json"));
   io::WriteFileAtomically(dir / "zero.json", R"({"max_actions": 0})");
   const RunResult zero = RunCli("cloth unfold --config " + (dir / "zero.json").string() +
@@ -174,6 +178,29 @@ TEST(Cli, ClothTrainEdgesAndEvalRunEndToEnd) {
   const RunResult no_model =
       RunCli("cloth edges --model " + (dir / "none").string() + " --dataset " + data);
   EXPECT_THAT(no_model.err, HasSubstr("edge_model.json is missing"));
+}
+
+// The cloth demo's quick variant: every stage once, the report's three tables, and a rerun that
+// resumes every stage instead of redoing it.
+TEST(Cli, ClothDemoQuickWritesTheTablesAndResumes) {
+  testing::TempDir dir;
+  const std::string out = (dir / "demo").string();
+  const RunResult first = RunCli("cloth demo --quick --quiet --json --out " + out);
+  ASSERT_EQ(first.exit_code, 0) << first.err;
+  const nlohmann::json result = nlohmann::json::parse(first.out);
+  EXPECT_EQ(result.at("unseen").size(), 4u);
+  EXPECT_EQ(result.at("training").at("classifier").at("attempts"), 1);
+  const std::string report = io::ReadFileToString(dir / "demo" / "cloth_demo_report.md");
+  for (const char* part : {"Table 4.3", "Table 4.4", "Table 4.5", "lateral extreme", "| D |"})
+    EXPECT_THAT(report, HasSubstr(part)) << part;
+  const auto written = std::filesystem::last_write_time(dir / "demo" / "unfold" /
+                                                        "training_classifier" / "episode_1.json");
+  const RunResult again = RunCli("cloth demo --quick --quiet --json --out " + out);
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_EQ(std::filesystem::last_write_time(dir / "demo" / "unfold" / "training_classifier" /
+                                             "episode_1.json"),
+            written);
+  EXPECT_EQ(nlohmann::json::parse(again.out).at("training"), result.at("training"));
 }
 
 TEST(Cli, BadCameraFileIsOneLineNamingTheFile) {

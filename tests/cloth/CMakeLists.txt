@@ -17,3 +17,5 @@ graspose_test(NAME cloth_corner_types_test SOURCES corners/corner_types_test.cpp
               DEPS graspose::cloth_corners opencv_imgproc)
 graspose_test(NAME cloth_unfold_episode_test SOURCES unfold/unfold_episode_test.cpp
               DEPS graspose::cloth_unfold opencv_imgproc)
+graspose_test(NAME cloth_unfold_run_test SOURCES unfold/unfold_run_test.cpp
+              DEPS graspose::cloth_unfold graspose::io)

@@ -490,5 +490,58 @@ TEST(World, MovedWorldKeepsItsState) {
   EXPECT_EQ(other.unique_id(), id);
 }
 
+// Two equal 1 kg sliders joined by a spring on q_a - q_b (World::SetJointSprings): they meet in
+// the middle, their centre of mass still (no other force), and bad springs name the problem.
+TEST(World, JointSpringsPullJointsTogetherAndCheckTheirInput) {
+  World world = World::FromXmlString(R"(
+    <mujoco>
+      <option gravity="0 0 0" timestep="0.002"/>
+      <worldbody>
+        <body name="a"><joint name="ja" type="slide" axis="1 0 0"/>
+          <geom type="sphere" size="0.05" mass="1" contype="0" conaffinity="0"/></body>
+        <body name="b" pos="0 1 0"><joint name="jb" type="slide" axis="1 0 0"/>
+          <geom type="sphere" size="0.05" mass="1" contype="0" conaffinity="0"/></body>
+        <body name="f" pos="0 2 0"><freejoint name="jf"/>
+          <geom type="sphere" size="0.05" mass="1" contype="0" conaffinity="0"/></body>
+      </worldbody>
+    </mujoco>)");
+  const int a = world.JointId("ja"), b = world.JointId("jb");
+  JointSpring spring;
+  spring.joints = {{a, 1.0}, {b, -1.0}};
+  spring.stiffness = 50.0;
+  spring.damping = 5.0;
+  world.SetJointSprings({spring});
+  world.SetJointPosition("ja", 0.1);
+  world.Step(1000);  // 2 s: the damped spring (time constant 0.4 s) has settled
+  EXPECT_NEAR(world.JointPosition("ja"), 0.05, 1e-4);
+  EXPECT_NEAR(world.JointPosition("jb"), 0.05, 1e-4);
+  // No springs: nothing pulls any more.
+  world.SetJointSprings({});
+  world.SetJointPosition("ja", 0.2);
+  world.Step(100);
+  EXPECT_DOUBLE_EQ(world.JointPosition("ja"), 0.2);
+
+  JointSpring bad = spring;
+  bad.joints = {};
+  ExpectThrowWithMessage<std::invalid_argument>(
+      [&] {
+        world.SetJointSprings({spring, bad});
+      },
+      HasSubstr("spring 1 has no joints"));
+  bad.joints = {{7, 1.0}};
+  ExpectThrowWithMessage<std::invalid_argument>([&] { world.SetJointSprings({bad}); },
+                                                HasSubstr("joint id 7, not in [0, 3)"));
+  bad.joints = {{world.JointId("jf"), 1.0}};
+  ExpectThrowWithMessage<std::invalid_argument>([&] { world.SetJointSprings({bad}); },
+                                                HasSubstr("is a ball or free joint"));
+  bad.joints = {{a, std::nan("")}};
+  ExpectThrowWithMessage<std::invalid_argument>([&] { world.SetJointSprings({bad}); },
+                                                HasSubstr("must be finite"));
+  bad.joints = {{a, 1.0}};
+  bad.stiffness = -1.0;
+  ExpectThrowWithMessage<std::invalid_argument>([&] { world.SetJointSprings({bad}); },
+                                                HasSubstr("stiffness -1"));
+}
+
 }  // namespace
 }  // namespace graspose::sim

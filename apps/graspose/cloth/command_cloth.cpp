@@ -30,13 +30,7 @@ CommandResult RunGenerate(const GenerateOptions& settings, const GlobalOptions& 
     config = io::ReadConfig<cloth::ClothDatasetConfig>(io::ReadJsonFile(settings.config),
                                                        settings.config, config);
   }
-  if (!settings.cloth.empty()) {
-    const bool file = settings.cloth.size() > 5 &&
-                      settings.cloth.compare(settings.cloth.size() - 5, 5, ".json") == 0;
-    config.world.cloth =
-        file ? cloth::ClothSpecFromJson(io::ReadJsonFile(settings.cloth), settings.cloth)
-             : cloth::BuiltinCloth(settings.cloth);
-  }
+  config.world.cloth = ClothFromOption(settings.cloth, config.world.cloth);
   if (settings.rounds > 0) config.rounds = settings.rounds;
   if (settings.frames_per_turn > 0) config.frames_per_turn = settings.frames_per_turn;
   if (settings.seed >= 0) config.seed = settings.seed;
@@ -77,7 +71,8 @@ Command RegisterClothCommand(CLI::App& parent, GlobalOptions& options) {
       "Example:\n"
       "  graspose cloth generate --cloth training --rounds 4 --out out/cloth/training --json\n"
       "  graspose cloth train --data out/cloth/training --out out/cloth/edges\n"
-      "Commands: generate, train, edges, eval. Options of every command: --json, --quiet, "
+      "Commands: generate, train, edges, eval, unfold, demo. Options of every command: --json, "
+      "--quiet, "
       "--threads, --log-level.");
 
   auto* generate_settings = new GenerateOptions();  // Lives as long as the process.
@@ -118,6 +113,7 @@ Command RegisterClothCommand(CLI::App& parent, GlobalOptions& options) {
                           }});
   RegisterClothEdgeCommands(*command.app, options, subcommands);
   RegisterClothUnfoldCommands(*command.app, options, subcommands);
+  RegisterClothDemoCommands(*command.app, options, subcommands);
   AddGlobalFlags(*command.app, options);
   command.run = [subcommands] {
     for (const ClothSubcommand& subcommand : *subcommands) {

@@ -44,6 +44,13 @@ fs::path ClothModelFolder(const std::string& path) {
   return dir;
 }
 
+cloth::ClothSpec ClothFromOption(const std::string& option, const cloth::ClothSpec& fallback) {
+  if (option.empty()) return fallback;
+  const bool file = option.size() > 5 && option.compare(option.size() - 5, 5, ".json") == 0;
+  return file ? cloth::ClothSpecFromJson(io::ReadJsonFile(option), option)
+              : cloth::BuiltinCloth(option);
+}
+
 namespace {
 
 // The edge classifier batches its patches, so unlike a single pose estimate it gains from every

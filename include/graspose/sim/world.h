@@ -73,6 +73,19 @@ struct WorldOptions {
   void ValidateOrThrow() const;
 };
 
+/// A linear spring on a combination of 1-DoF joints (hinge or slide): a fixed tendon computed
+/// sparsely. Its length is s = sum_k coef_k (q_k - q0_k), q0 the model's qpos0, and it pulls
+/// with -stiffness s - damping ds/dt along s, i.e. coef_k times that on joint k. Cloth bending
+/// uses it: MuJoCo 2.2 keeps tendon Jacobians dense (n_tendons x n_dofs), far slower for the
+/// ~1000 springs of a 15 x 15 cloth.
+struct JointSpring {
+  /// (joint id, coefficient) pairs, at least one; coefficients finite.
+  std::vector<std::pair<int, double>> joints;
+  /// N/m (slide) or N m/rad (hinge), >= 0; damping in N s/m or N m s/rad, >= 0.
+  double stiffness = 0.0;
+  double damping = 0.0;
+};
+
 /// A loaded MuJoCo model with its simulation state. Movable, not copyable; a moved-from World
 /// may only be assigned to or destroyed.
 class World {
@@ -170,6 +183,11 @@ class World {
   void SetConnectAnchors(int id, const Eigen::Vector3d& anchor_1, const Eigen::Vector3d& anchor_2);
   /// The two bodies of equality constraint `id` (body1, body2).
   std::pair<int, int> EqualityBodies(int id) const;
+  /// Replaces the world's joint springs (none at first). They act in every later Step() as an
+  /// applied force, computed from the state before each step; while any are set the world owns
+  /// mjData's qfrc_applied. Throws std::invalid_argument naming the spring and the bad joint id,
+  /// joint type, coefficient or gain.
+  void SetJointSprings(const std::vector<JointSpring>& springs);
   /// Zeroes every joint velocity (after moving things by hand).
   void ZeroVelocities();
 

@@ -118,17 +118,20 @@ ClothSpec BuiltinCloth(const std::string& name) {
     spec.mass_kg = 0.03;
     spec.stretch_timeconst_s = 0.012;
     spec.damping = 0.0008;
+    spec.bending_length_m = 0.025;
     spec.base_rgb = {0.85, 0.75, 0.2};
     spec.pattern = "stripes";
   } else if (name == "C") {  // larger, rectangular
     spec.width_m = 0.60;
     spec.height_m = 0.42;
     spec.mass_kg = 0.12;
+    spec.bending_length_m = 0.045;
     spec.base_rgb = {0.45, 0.45, 0.47};
   } else if (name == "D") {  // short and square
     spec.width_m = 0.27;
     spec.height_m = 0.27;
     spec.mass_kg = 0.04;
+    spec.bending_length_m = 0.035;
     spec.base_rgb = {0.45, 0.2, 0.55};
     spec.pattern = "checker";
   } else {

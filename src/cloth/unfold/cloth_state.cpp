@@ -1,5 +1,6 @@
 #include "graspose/cloth/unfold/cloth_state.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <nlohmann/json.hpp>
@@ -79,10 +80,7 @@ std::array<TrueCorner, 2> TrueLateralCorners(const ClothWorld& world, const Clot
     }
     const int i = truth.extreme_particle % nx, j = truth.extreme_particle / nx;
     const int ny = world.config().cloth.ParticlesY();
-    if (i <= 1 || j <= 1 || i >= nx - 2 || j >= ny - 2) {
-      truth.type = CornerType::kHem;
-      continue;
-    }
+    const bool on_border = std::min({i, j, nx - 1 - i, ny - 1 - j}) <= 1;
     const Eigen::Vector3d p_CA = X_CW * Eigen::Vector3d(particles.col(a));
     const std::optional<Eigen::Vector2d> uv = camera.Project(p_CA);
     if (!uv) continue;
@@ -90,7 +88,7 @@ std::array<TrueCorner, 2> TrueLateralCorners(const ClothWorld& world, const Clot
                           static_cast<int>(std::lround((*uv)(1))));
     const double rendered = DepthAt(frame.depth_m, pixel, 3).value_or(0.0);
     if (rendered <= 0.0 || p_CA.z() <= rendered + config.visible_tolerance_m) {
-      truth.type = CornerType::kForwardVisible;
+      truth.type = on_border ? CornerType::kHem : CornerType::kForwardVisible;
       continue;
     }
     const Eigen::Vector3d q_W =

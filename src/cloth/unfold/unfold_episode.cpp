@@ -94,6 +94,7 @@ class Episode {
       return std::move(result_);
     }
     int rotations = 0, shakes = 0;
+    bool done = false;  // the robot believes the cloth spread
     while (static_cast<int>(result_.steps.size()) < config_.max_actions) {
       Look look = Observe();
       if (!look.ok) {
@@ -116,11 +117,15 @@ class Episode {
       if (perception_ != UnfoldPerception::kLateralExtreme && known) {
         ++result_.typed_steps;
         result_.correctly_typed_steps +=
-            step.perceived[0] == step.truth[0] && step.perceived[1] == step.truth[1];
+            step.exact[0] == step.truth[0] && step.exact[1] == step.truth[1];
+      }
+      if (perception_ == UnfoldPerception::kClassifier) {
+        ++result_.classified_steps;
+        result_.correctly_classified_steps +=
+            step.perceived[0] == step.exact[0] && step.perceived[1] == step.exact[1];
       }
       if (config_.keep_frames) result_.frames.push_back(DrawLook(look, plan));
 
-      bool done = false;
       switch (plan.action) {
         case UnfoldAction::kRotate:
           if (++rotations > config_.max_rotations) {
@@ -141,7 +146,7 @@ class Episode {
         case UnfoldAction::kGrasp:
         case UnfoldAction::kFollowEdge: {
           const bool held = plan.action == UnfoldAction::kGrasp
-                                ? GraspAt(look, plan.grasp_pixel, &step.note)
+                                ? GraspAt(look, plan.grasp_pixel, plan.side, &step.note)
                                 : FollowEdge(look, plan, &step.note);
           if (!held) {
             ParkFree();
@@ -172,19 +177,21 @@ class Episode {
           }
           unfold.free_particle = world_.Held(Gripper::kFree).value_or(-1);
           result_.steps.push_back(unfold);
-          const bool looks_spread = LooksSpread();
-          if (config_.keep_frames) result_.frames.push_back(DrawAfterUnfold(looks_spread));
+          bool looks_spread = LooksSpread();
+          if (config_.keep_frames)
+            result_.frames.push_back(DrawAfterUnfold(looks_spread, "unfolded"));
+          if (!looks_spread && config_.recover_after_unfold) looks_spread = Recover(plan.side);
           if (looks_spread) {
-            done = true;
-          } else {
-            ++result_.events.not_spread;
-            if (result_.unfold_attempts >= config_.max_unfold_attempts) {
-              Finish(UnfoldFailure::kNotSpread, start);
-              return std::move(result_);
-            }
-            ParkFree();
-            Shake();
+            done = true;  // the robot believes it is done: the loop ends below
+            break;
           }
+          ++result_.events.not_spread;
+          if (result_.unfold_attempts >= config_.max_unfold_attempts) {
+            Finish(UnfoldFailure::kNotSpread, start);
+            return std::move(result_);
+          }
+          ParkFree();
+          Shake();
           continue;
         }
         case UnfoldAction::kUnfold:
@@ -195,11 +202,9 @@ class Episode {
     }
     // Spread is success however the loop ended; otherwise the robot either stopped believing
     // it spread, or ran out of actions.
-    const bool stopped =
-        !result_.steps.empty() && result_.steps.back().action == UnfoldAction::kUnfold;
     Finish(UnfoldFailure::kNone, start);
     if (!result_.success)
-      result_.failure = stopped ? UnfoldFailure::kFalseSpread : UnfoldFailure::kStepLimit;
+      result_.failure = done ? UnfoldFailure::kFalseSpread : UnfoldFailure::kStepLimit;
     return std::move(result_);
   }
 
@@ -285,7 +290,7 @@ class Episode {
   }
 
   // Moves the free gripper to p_W from the camera's side and pinches the nearest particle.
-  bool GraspAt(const Look& look, cv::Point pixel, std::string* note) {
+  bool GraspAt(const Look& look, cv::Point pixel, Side side, std::string* note) {
     const std::optional<Eigen::Vector3d> target = PointAt(look, pixel);
     if (!target) {
       ++result_.events.missed_grasps;
@@ -310,7 +315,35 @@ class Episode {
     }
     world_.Grasp(Gripper::kFree, static_cast<int>(nearest));
     *note = "grasped particle " + std::to_string(nearest);
+    SeekCorner(side, note);
     return true;
+  }
+
+  // A pinch that closed on the hem near a corner slides along it to the corner's tip, when the
+  // tip is within corner_seek_particles: a real gripper closing on a corner takes its tip.
+  void SeekCorner(Side side, std::string* note) {
+    if (config_.corner_seek_particles <= 0) return;
+    const std::vector<int> loop = world_.BorderLoop();
+    const auto it = std::find(loop.begin(), loop.end(), *world_.Held(Gripper::kFree));
+    if (it == loop.end()) return;
+    const int n = static_cast<int>(loop.size());
+    const int k = static_cast<int>(it - loop.begin());
+    const std::array<int, 4> corners = world_.CornerIndices();
+    const auto is_corner = [&](int i) {
+      return std::find(corners.begin(), corners.end(),
+                       loop[static_cast<size_t>((i % n + n) % n)]) != corners.end();
+    };
+    for (int d = 0; d <= config_.corner_seek_particles; ++d) {
+      for (int direction : {1, -1}) {
+        if (!is_corner(k + direction * d)) continue;
+        if (d == 0) return;
+        std::string slide_note;
+        if (const std::optional<int> end = SlideAlongHem(loop, k, direction, side, d, &slide_note))
+          *note += ", slid " + std::to_string(d) + " to corner particle " +
+                   std::to_string(loop[static_cast<size_t>(*end)]);
+        return;
+      }
+    }
   }
 
   // Pinches the hem at the trace's start and slides along it towards the trace's end until the
@@ -357,27 +390,9 @@ class Episode {
     const int direction =
         (particles.col(at(best + 1)) - *b).norm() <= (particles.col(at(best - 1)) - *b).norm() ? 1
                                                                                                : -1;
-    const ClothSpec& cloth = config_.world.cloth;
-    const int max_slide = static_cast<int>(
-        std::ceil(config_.max_slide_sides * std::max(cloth.ParticlesX(), cloth.ParticlesY())));
-    const std::array<int, 4> corners = world_.CornerIndices();
-    const double outward = plan.side == Side::kLeft ? -1.0 : 1.0;
-    int k = best;
-    for (int s = 0; s < max_slide; ++s) {
-      if (std::find(corners.begin(), corners.end(), at(k)) != corners.end()) break;
-      k += direction;
-      const Eigen::Matrix3Xd now = world_.ParticlePositions();
-      world_.Grasp(Gripper::kFree, at(k));
-      const Eigen::Vector3d pulled =
-          Eigen::Vector3d(now.col(at(k))) + Eigen::Vector3d(outward * config_.slide_pull_m, 0, 0);
-      if (!Reachable(pulled)) {
-        ++result_.events.unreachable;
-        *note = "unreachable";
-        return false;
-      }
-      world_.MoveGripper(Gripper::kFree, At(pulled, R));
-      world_.Settle(0.02);
-    }
+    const std::optional<int> end = SlideAlongHem(loop, best, direction, plan.side, -1, note);
+    if (!end) return false;
+    const int k = *end;
     const std::optional<int> holder = world_.Held(Gripper::kHolder);
     if (holder &&
         NearCorner(world_, at(k), config_.state.corner_radius_particles) ==
@@ -389,6 +404,147 @@ class Episode {
     }
     *note = "slid to particle " + std::to_string(at(k));
     return true;
+  }
+
+  // Slides the free gripper's pinch along the border loop from loop[k] in `direction` (+-1),
+  // pulling outward towards `side`, at least one particle and on until it reaches a corner (a
+  // pinch on a corner slides off it to the next), or `max_steps` particles (-1:
+  // max_slide_sides of the cloth's longer side); returns the
+  // loop index where it stopped, or nullopt (with `note`) when the pull leaves the arm's reach.
+  std::optional<int> SlideAlongHem(const std::vector<int>& loop, int k, int direction, Side side,
+                                   int max_steps, std::string* note) {
+    const int n = static_cast<int>(loop.size());
+    const auto at = [&](int i) { return loop[static_cast<size_t>(((i % n) + n) % n)]; };
+    const ClothSpec& cloth = config_.world.cloth;
+    const int max_slide =
+        max_steps >= 0
+            ? max_steps
+            : static_cast<int>(std::ceil(config_.max_slide_sides *
+                                         std::max(cloth.ParticlesX(), cloth.ParticlesY())));
+    const std::array<int, 4> corners = world_.CornerIndices();
+    const double outward = side == Side::kLeft ? -1.0 : 1.0;
+    const Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+    for (int s = 0; s < max_slide; ++s) {
+      if (s > 0 && std::find(corners.begin(), corners.end(), at(k)) != corners.end()) break;
+      k += direction;
+      const Eigen::Matrix3Xd now = world_.ParticlePositions();
+      world_.Grasp(Gripper::kFree, at(k));
+      const Eigen::Vector3d pulled =
+          Eigen::Vector3d(now.col(at(k))) + Eigen::Vector3d(outward * config_.slide_pull_m, 0, 0);
+      if (!Reachable(pulled)) {
+        ++result_.events.unreachable;
+        *note = "unreachable";
+        return std::nullopt;
+      }
+      world_.MoveGripper(Gripper::kFree, At(pulled, R));
+      world_.Settle(0.02);
+    }
+    return ((k % n) + n) % n;
+  }
+
+  // After an Unfold that does not look spread: both arms shake the cloth down and up, so that a
+  // flap folded over the spread part falls open.
+  void ShakeBoth() {
+    const std::array<geometry::RigidTransform, 2> up = {world_.X_WG(Gripper::kHolder),
+                                                        world_.X_WG(Gripper::kFree)};
+    const Eigen::Vector3d drop(0, 0, config_.shake_amplitude_m);
+    for (int c = 0; c < config_.shake_cycles; ++c) {
+      world_.MoveGrippers(geometry::RigidTransform(up[0].rotation(), up[0].translation() - drop),
+                          geometry::RigidTransform(up[1].rotation(), up[1].translation() - drop));
+      world_.MoveGrippers(up[0], up[1]);
+    }
+    world_.Settle(config_.action_settle_s);
+  }
+
+  // After an Unfold that does not look spread even when shaken: the free pinch is on the hem
+  // but short of a corner. It slides along the hem towards the holder until the hem turns (the
+  // corner between the two grasps), or, when it would reach the holder first (it holds a side
+  // of the held corner), the other way. The simulator's border loop stands in for the robot
+  // feeling the other hand and turning back.
+  bool SlideOutward(std::string* note) {
+    const std::optional<int> free = world_.Held(Gripper::kFree);
+    const std::optional<int> holder = world_.Held(Gripper::kHolder);
+    const std::vector<int> loop = world_.BorderLoop();
+    const auto it = free ? std::find(loop.begin(), loop.end(), *free) : loop.end();
+    const auto held = holder ? std::find(loop.begin(), loop.end(), *holder) : loop.end();
+    if (it == loop.end() || held == loop.end()) {
+      *note = "the pinch is not on the hem";
+      return false;
+    }
+    const int n = static_cast<int>(loop.size());
+    const int k = static_cast<int>(it - loop.begin());
+    const int h = static_cast<int>(held - loop.begin());
+    // Already at the corner next to the held one: sliding would only lose it.
+    const std::optional<int> free_corner = NearCorner(world_, *free, 0.0);
+    const std::optional<int> held_corner =
+        NearCorner(world_, *holder, config_.state.corner_radius_particles);
+    if (free_corner && held_corner && (*free_corner - *held_corner + 4) % 2 == 1) {
+      *note = "the pinch holds the corner next to the held one";
+      return false;
+    }
+    // Towards the holder along the shorter arc, unless no corner lies on it before the holder.
+    const int forward = ((h - k) % n + n) % n;  // steps from k to h going +1
+    int direction = forward <= n - forward ? 1 : -1;
+    const int steps_to_holder = direction == 1 ? forward : n - forward;
+    const std::array<int, 4> corners = world_.CornerIndices();
+    bool corner_between = false;
+    for (int step = 1; step < steps_to_holder; ++step) {
+      const int particle = loop[static_cast<size_t>(((k + direction * step) % n + n) % n)];
+      if (std::find(corners.begin(), corners.end(), particle) != corners.end()) {
+        corner_between = NearCorner(world_, particle, 0.0) !=
+                         NearCorner(world_, *holder, config_.state.corner_radius_particles);
+        if (corner_between) break;
+      }
+    }
+    if (!corner_between) direction = -direction;
+    const Eigen::Vector3d p_free = world_.X_WG(Gripper::kFree).translation();
+    const Eigen::Vector3d p_holder = world_.X_WG(Gripper::kHolder).translation();
+    const Side side = p_free.x() < p_holder.x() ? Side::kLeft : Side::kRight;
+    const std::optional<int> end = SlideAlongHem(loop, k, direction, side, -1, note);
+    if (!end) return false;
+    *note = "slid outward along the hem to particle " + std::to_string(loop[*end]);
+    return true;
+  }
+
+  // After an Unfold that does not look spread, with both grasps still closed: shake with both
+  // arms; if that does not spread it, the free pinch is on the hem short of a corner, so slide it
+  // outward to the corner and unfold again. Returns whether the cloth then looks spread.
+  bool Recover(Side side) {
+    UnfoldStep shake;
+    shake.action = UnfoldAction::kShake;
+    shake.side = side;
+    shake.note = "both arms";
+    ShakeBoth();
+    shake.free_particle = world_.Held(Gripper::kFree).value_or(-1);
+    result_.steps.push_back(shake);
+    bool looks_spread = LooksSpread();
+    if (config_.keep_frames) result_.frames.push_back(DrawAfterUnfold(looks_spread, "shaken"));
+    if (looks_spread || result_.unfold_attempts >= config_.max_unfold_attempts) return looks_spread;
+    UnfoldStep slide;
+    slide.action = UnfoldAction::kFollowEdge;
+    slide.side = side;
+    if (!SlideOutward(&slide.note)) {
+      result_.steps.push_back(slide);
+      return false;
+    }
+    slide.free_particle = world_.Held(Gripper::kFree).value_or(-1);
+    result_.steps.push_back(slide);
+    UnfoldStep unfold;
+    unfold.action = UnfoldAction::kUnfold;
+    unfold.side = side;
+    ++result_.unfold_attempts;
+    if (!Unfold(&unfold.note)) {
+      ++result_.events.unreachable;
+      unfold.note = "unfold pose unreachable";
+      result_.steps.push_back(unfold);
+      return false;
+    }
+    unfold.free_particle = world_.Held(Gripper::kFree).value_or(-1);
+    result_.steps.push_back(unfold);
+    looks_spread = LooksSpread();
+    if (config_.keep_frames)
+      result_.frames.push_back(DrawAfterUnfold(looks_spread, "slid and unfolded"));
+    return looks_spread;
   }
 
   // Pulls the free gripper level with the holder until the hem between them is taut.
@@ -478,7 +634,7 @@ class Episode {
     return overlay;
   }
 
-  cv::Mat DrawAfterUnfold(bool looks_spread) const {
+  cv::Mat DrawAfterUnfold(bool looks_spread, const std::string& what) const {
     cv::Mat overlay;
     if (last_check_.edges) {
       overlay =
@@ -487,7 +643,7 @@ class Episode {
       overlay = cv::Mat::zeros(world_.camera().height_px(), world_.camera().width_px(), CV_8UC3);
     }
     const SpreadState state = EvaluateSpread(world_, config_.state);
-    const std::string text = std::to_string(result_.frames.size() + 1) + ": unfolded, " +
+    const std::string text = std::to_string(result_.frames.size() + 1) + ": " + what + ", " +
                              (looks_spread ? "looks spread" : "does not look spread") + "; truth " +
                              (state.spread ? "spread" : "not spread");
     cv::putText(overlay, text, cv::Point(8, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5,
@@ -608,6 +764,8 @@ void UnfoldConfig::ValidateOrThrow() const {
   CheckRange(max_shakes >= 0 && max_shakes <= 50, "max_shakes", max_shakes, "[0, 50]");
   CheckRange(max_unfold_attempts >= 1 && max_unfold_attempts <= 20, "max_unfold_attempts",
              max_unfold_attempts, "[1, 20]");
+  CheckRange(corner_seek_particles >= 0 && corner_seek_particles <= 10, "corner_seek_particles",
+             corner_seek_particles, "[0, 10]");
   CheckRange(initial_settle_s >= 0 && initial_settle_s <= 10, "initial_settle_s", initial_settle_s,
              "[0, 10]");
   CheckRange(action_settle_s >= 0 && action_settle_s <= 10, "action_settle_s", action_settle_s,
@@ -661,6 +819,8 @@ void Serialize(Archive& a, UnfoldConfig& c) {
   a.Field("max_slide_sides", c.max_slide_sides);
   a.Field("taut_fraction", c.taut_fraction);
   a.Field("looks_spread_fill", c.looks_spread_fill);
+  a.Field("recover_after_unfold", c.recover_after_unfold);
+  a.Field("corner_seek_particles", c.corner_seek_particles);
   a.Field("keep_frames", c.keep_frames);
 }
 GRASPOSE_INSTANTIATE_SERIALIZE(UnfoldConfig);
@@ -686,6 +846,8 @@ json ToJson(const UnfoldEpisode& episode) {
           {"success", episode.success},
           {"failure", UnfoldFailureName(episode.failure)},
           {"classification_correct", episode.classification_correct()},
+          {"classified_steps", episode.classified_steps},
+          {"correctly_classified_steps", episode.correctly_classified_steps},
           {"typed_steps", episode.typed_steps},
           {"correctly_typed_steps", episode.correctly_typed_steps},
           {"unfold_attempts", episode.unfold_attempts},

@@ -40,6 +40,46 @@ std::string ParticleBody(int i, int j) {
   return std::string(kPrefix) + "B" + std::to_string(i) + "_" + std::to_string(j);
 }
 
+// Slide joint `axis` (0: x, 1: y, 2: z of W) of particle (i, j), as MuJoCo 2.2's grid composite
+// names it; its position is the particle's displacement from the flat grid.
+std::string ParticleJoint(int axis, int i, int j) {
+  return std::string(kPrefix) + "J" + std::to_string(axis) + "_" + std::to_string(i) + "_" +
+         std::to_string(j);
+}
+
+// Bending (ClothSpec::bending_length_m): for each particle with a neighbour on either side
+// along a row or a column, a spring per axis of W on L = d_mid - (d_before + d_after) / 2, the
+// grid's discrete Laplacian of the particles' displacements d. The flat grid's positions have
+// L = 0, so L is also the Laplacian of the positions: zero on any straight, evenly spaced line,
+// and |L| = s^2 kappa / 2 on a curve of curvature kappa. The energy k |L|^2 / 2 per triple is then
+// B kappa^2 / 2 per area s^2 with B = k s^2 / 4, and the cantilever bending length c = (B /
+// w)^(1/3) (w the cloth's weight per area) gives k = 4 w c^3 / s^2.
+std::vector<sim::JointSpring> BendingSprings(const sim::World& world, const ClothSpec& cloth,
+                                             int nx, int ny) {
+  std::vector<sim::JointSpring> springs;
+  if (cloth.bending_length_m <= 0.0) return springs;
+  const double s = cloth.particle_spacing_m;
+  const double weight_per_area = cloth.mass_kg * 9.81 / (cloth.width_m * cloth.height_m);
+  const double k = 4.0 * weight_per_area * std::pow(cloth.bending_length_m, 3) / (s * s);
+  const auto add = [&](int i0, int j0, int i1, int j1, int i2, int j2) {
+    for (int axis = 0; axis < 3; ++axis) {
+      sim::JointSpring spring;
+      spring.stiffness = k;
+      spring.joints = {{world.JointId(ParticleJoint(axis, i0, j0)), -0.5},
+                       {world.JointId(ParticleJoint(axis, i1, j1)), 1.0},
+                       {world.JointId(ParticleJoint(axis, i2, j2)), -0.5}};
+      springs.push_back(std::move(spring));
+    }
+  };
+  for (int j = 0; j < ny; ++j) {
+    for (int i = 0; i < nx; ++i) {
+      if (i >= 1 && i + 1 < nx) add(i - 1, j, i, j, i + 1, j);
+      if (j >= 1 && j + 1 < ny) add(i, j - 1, i, j, i, j + 1);
+    }
+  }
+  return springs;
+}
+
 std::string ConnectName(int gripper, int index) {
   return std::string(kGripperNames[gripper]) + "_" + std::to_string(index);
 }
@@ -68,6 +108,8 @@ void ClothSpec::ValidateOrThrow() const {
   CheckRange(stretch_timeconst_s >= 0.002 && stretch_timeconst_s <= 0.1, "ClothSpec",
              "stretch_timeconst_s", stretch_timeconst_s, "[0.002, 0.1]");
   CheckRange(damping >= 0.0 && damping <= 1.0, "ClothSpec", "damping", damping, "[0, 1]");
+  CheckRange(bending_length_m >= 0.0 && bending_length_m <= 0.15, "ClothSpec", "bending_length_m",
+             bending_length_m, "[0, 0.15]");
   for (int k = 0; k < 3; ++k) {
     CheckRange(base_rgb[k] >= 0.0 && base_rgb[k] <= 1.0, "ClothSpec", "base_rgb", base_rgb[k],
                "[0, 1]");
@@ -92,6 +134,7 @@ void Serialize(Archive& a, ClothSpec& c) {
   a.Field("particle_radius_m", c.particle_radius_m);
   a.Field("stretch_timeconst_s", c.stretch_timeconst_s);
   a.Field("damping", c.damping);
+  a.Field("bending_length_m", c.bending_length_m);
   a.Field("base_rgb", c.base_rgb);
   a.Field("pattern", c.pattern);
   a.Field("hem_rgb", c.hem_rgb);
@@ -273,6 +316,7 @@ ClothWorld::ClothWorld(const ClothWorldConfig& config) : state_(std::make_unique
   options.source_name = "cloth_" + config.cloth.name + ".xml";
   options.images[kTextureFile] = ClothTexture(config.cloth);
   s.world.emplace(sim::World::FromXmlString(BuildXml(config, s.nx, s.ny), options));
+  s.world->SetJointSprings(BendingSprings(*s.world, config.cloth, s.nx, s.ny));
   s.renderer.emplace(sim::RendererConfig{});
   for (int j = 0; j < s.ny; ++j) {
     for (int i = 0; i < s.nx; ++i) s.particle_bodies.push_back(s.world->BodyId(ParticleBody(i, j)));
@@ -376,20 +420,40 @@ geometry::RigidTransform ClothWorld::X_WG(Gripper gripper) const {
 }
 
 void ClothWorld::MoveGripper(Gripper gripper, const geometry::RigidTransform& X_WG_goal) {
+  const int g = static_cast<int>(gripper);
+  std::array<geometry::RigidTransform, 2> goals = {X_WG(Gripper::kHolder), X_WG(Gripper::kFree)};
+  goals[static_cast<size_t>(g)] = X_WG_goal;
+  MoveGrippers(goals[0], goals[1]);
+}
+
+void ClothWorld::MoveGrippers(const geometry::RigidTransform& X_WHolder,
+                              const geometry::RigidTransform& X_WFree) {
   State& s = *state_;
-  const geometry::RigidTransform start = X_WG(gripper);
-  const double distance = (X_WG_goal.translation() - start.translation()).norm();
-  const double angle = geometry::GeodesicAngle(start.rotation(), X_WG_goal.rotation());
-  const double duration = std::max(distance / s.config.gripper_speed_m_per_s,
-                                   core::Degrees(angle) / s.config.gripper_turn_deg_per_s);
+  const std::array<geometry::RigidTransform, 2> start = {X_WG(Gripper::kHolder),
+                                                         X_WG(Gripper::kFree)};
+  const std::array<const geometry::RigidTransform*, 2> goal = {&X_WHolder, &X_WFree};
+  double duration = 0.0;
+  std::array<bool, 2> moves{};
+  for (size_t g = 0; g < 2; ++g) {
+    const double distance = (goal[g]->translation() - start[g].translation()).norm();
+    const double angle = geometry::GeodesicAngle(start[g].rotation(), goal[g]->rotation());
+    moves[g] = distance > 0.0 || angle > 0.0;
+    duration = std::max({duration, distance / s.config.gripper_speed_m_per_s,
+                         core::Degrees(angle) / s.config.gripper_turn_deg_per_s});
+  }
   const int steps = std::max(1, static_cast<int>(std::ceil(duration / s.config.timestep_s)));
-  const Eigen::Quaterniond q0(start.rotation()), q1(X_WG_goal.rotation());
+  const std::array<Eigen::Quaterniond, 2> q0 = {Eigen::Quaterniond(start[0].rotation()),
+                                                Eigen::Quaterniond(start[1].rotation())};
+  const std::array<Eigen::Quaterniond, 2> q1 = {Eigen::Quaterniond(goal[0]->rotation()),
+                                                Eigen::Quaterniond(goal[1]->rotation())};
   for (int k = 1; k <= steps; ++k) {
     const double t = static_cast<double>(k) / steps;
-    const Eigen::Vector3d p = (1.0 - t) * start.translation() + t * X_WG_goal.translation();
-    const Eigen::Matrix3d R = q0.slerp(t, q1).normalized().toRotationMatrix();
-    s.world->SetBodyPose(kGripperNames[static_cast<int>(gripper)],
-                         geometry::RigidTransform::FromProjectedRotation(R, p));
+    for (size_t g = 0; g < 2; ++g) {
+      if (!moves[g]) continue;
+      const Eigen::Vector3d p = (1.0 - t) * start[g].translation() + t * goal[g]->translation();
+      const Eigen::Matrix3d R = q0[g].slerp(t, q1[g]).normalized().toRotationMatrix();
+      s.world->SetBodyPose(kGripperNames[g], geometry::RigidTransform::FromProjectedRotation(R, p));
+    }
     s.world->Step(1);
   }
 }

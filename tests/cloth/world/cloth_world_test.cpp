@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <opencv2/imgproc.hpp>
 
 #include "graspose/cloth/world/cloth_texture.h"
@@ -80,6 +81,54 @@ TEST(ClothWorld, ACornerHeldClothHangsToItsDiagonalAndTheGraspHolds) {
   EXPECT_LT(drop, 1.03 * diagonal);
   EXPECT_LT(p.row(2).minCoeff(), p.col(world.CornerIndices()[2]).z() + 0.01);
   EXPECT_EQ(world.warning_count(), 0);
+}
+
+// Bending (ClothSpec::bending_length_m): held by a corner, MuJoCo's limp grid hangs as a
+// narrow rope of cloth; with the default bending length it opens sideways, as a towel does.
+TEST(ClothWorld, BendingSpringsOpenTheHangingCloth) {
+  const auto width = [](double bending_length_m) {
+    ClothWorldConfig config = SmallWorld();
+    config.cloth.bending_length_m = bending_length_m;
+    // The thesis's initial position (a random point grasped, the lowest regrasped), for three
+    // seeds: the mean horizontal extent, whichever way the hanging cloth faces.
+    double sum = 0.0;
+    for (uint64_t seed : {1, 2, 3}) {
+      ClothWorld world(config);
+      MakeInitialState(world, seed, 2.0);
+      EXPECT_EQ(world.warning_count(), 0);
+      const Eigen::Matrix3Xd p = world.ParticlePositions();
+      sum += std::hypot(p.row(0).maxCoeff() - p.row(0).minCoeff(),
+                        p.row(1).maxCoeff() - p.row(1).minCoeff());
+    }
+    return sum / 3.0;
+  };
+  const double limp = width(0.0), stiff = width(ClothSpec{}.bending_length_m);
+  std::printf("mean width: limp %.3f m, bending length %.2f m: %.3f m\n", limp,
+              ClothSpec{}.bending_length_m, stiff);
+  // Measured: limp 0.217 m, default 0.308 m (the side is 0.27 m, the diagonal 0.38 m).
+  EXPECT_GT(stiff, 1.3 * limp) << limp << " " << stiff;
+}
+
+// MoveGrippers moves both at once: they arrive together, at the slower one's pace.
+TEST(ClothWorld, BothGrippersMoveTogether) {
+  ClothWorld world(SmallWorld());
+  const geometry::RigidTransform holder = world.X_WG(Gripper::kHolder);
+  const geometry::RigidTransform free = world.X_WG(Gripper::kFree);
+  const double t0 = world.time_s();
+  world.MoveGrippers(
+      geometry::RigidTransform(holder.rotation(),
+                               holder.translation() + Eigen::Vector3d(0, 0, 0.1)),
+      geometry::RigidTransform(free.rotation(), free.translation() - Eigen::Vector3d(0, 0, 0.25)));
+  EXPECT_LT((world.X_WG(Gripper::kHolder).translation() - holder.translation() -
+             Eigen::Vector3d(0, 0, 0.1))
+                .norm(),
+            1e-9);
+  EXPECT_LT(
+      (world.X_WG(Gripper::kFree).translation() - free.translation() + Eigen::Vector3d(0, 0, 0.25))
+          .norm(),
+      1e-9);
+  // 0.25 m at 0.5 m/s: 0.5 s for both.
+  EXPECT_NEAR(world.time_s() - t0, 0.25 / world.config().gripper_speed_m_per_s, 0.003);
 }
 
 TEST(ClothWorld, TheCameraSeesTheHangingClothAtItsDistance) {

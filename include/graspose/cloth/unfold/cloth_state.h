@@ -5,12 +5,12 @@
 // cloth mask): the particle nearest to e's 3D point is the extreme particle; of the two corners
 // next to the held one (in the grid), the one nearer to it in the grid is this side's corner a.
 //  - real: the extreme particle is within `corner_radius_particles` of a (grid distance);
-//  - hem: the extreme particle lies on the cloth's border (within one particle) elsewhere;
-//  - otherwise the extreme point is a fold. Project a into the camera: visible (its depth
-//    within `visible_tolerance_m` of the rendered depth there, or nothing rendered there) ->
-//    forward visible; occluded by its own flap (the particle in front of it is nearer to a in
-//    the grid than the extreme particle is) -> forward hidden; occluded by the rest of the
-//    cloth -> folded backward.
+//  - otherwise project a into the camera. Visible (its depth within `visible_tolerance_m` of
+//    the rendered depth there, or nothing rendered there): hem when the extreme particle lies
+//    on the cloth's border (within one particle: e is on a side and a hangs further along it),
+//    else forward visible. Occluded by its own flap (the particle in front of it is nearer to a
+//    in the grid than the extreme particle is): forward hidden; occluded by the rest of the
+//    cloth: folded backward (whether e is on a side or a fold).
 //  Unknown when the holder holds no corner (the thesis's initial position was not reached).
 //
 // Spread (the measurable form of "its physical edges form the cloth's rectangle"): the

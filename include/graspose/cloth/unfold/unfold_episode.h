@@ -5,7 +5,8 @@
 // Actions (all in the cloth world, cloth_world.h):
 //  - Grasp: the free gripper goes to the 3D point of a pixel (the sensor's depth there, else
 //    the median of the band within 3 px) and pinches the nearest particle within
-//    `grasp_radius_m`; a point beyond the free arm's reach is not tried.
+//    `grasp_radius_m`; a point beyond the free arm's reach is not tried. A pinch on the hem
+//    within `corner_seek_particles` of a corner slides to its tip.
 //  - Rotate: the holder turns the cloth by `rotate_deg` about the vertical.
 //  - Shake: the holder moves down and up `shake_cycles` times by `shake_amplitude_m`.
 //  - Follow-Edge (Fig. 4.14): the free gripper pinches the hem at the start A of the traced
@@ -16,8 +17,10 @@
 //    hem between the two grasps is taut (`taut_fraction` of its rest length: the simulator
 //    stands in for the force a real arm would feel).
 // After Unfold the robot looks again: when the cloth's silhouette fills at least
-// `looks_spread_fill` of its smallest enclosing rectangle it stops; otherwise it lets go with
-// the free gripper, shakes, and starts again (at most `max_unfold_attempts` times).
+// `looks_spread_fill` of its smallest enclosing rectangle it stops. Otherwise (with
+// `recover_after_unfold`) it shakes with both arms and looks again, then slides the free pinch
+// outward along the hem to the corner and unfolds again; failing that it lets go with the free
+// gripper, shakes, and starts again (at most `max_unfold_attempts` Unfolds in all).
 //
 // Every episode ends: after `max_actions` actions, `max_rotations` rotations or `max_shakes`
 // shakes without a corner, or when the robot believes the cloth spread. Success is judged by
@@ -115,6 +118,13 @@ struct UnfoldConfig {
   /// The robot's own check after Unfold: silhouette area over its smallest enclosing
   /// rectangle's, in (0, 1].
   double looks_spread_fill = 0.75;
+  /// Grasp: a pinch that closes on the hem within this many particles of a corner slides to
+  /// the corner's tip (a real gripper closing on a corner takes its tip), in [0, 10]; 0: never.
+  /// Default 3 (9 cm on the built-in cloths).
+  int corner_seek_particles = 3;
+  /// After an Unfold that does not look spread: shake with both arms, then slide the free
+  /// pinch outward along the hem to the corner and unfold again (each within the budgets).
+  bool recover_after_unfold = true;
   /// Keep each step's overlay for the filmstrip (costs memory, ~0.6 MB a step).
   bool keep_frames = true;
 
@@ -180,12 +190,18 @@ struct UnfoldEpisode {
   UnfoldEvents events;
   SpreadState final_state;
   int unfold_attempts = 0;
-  /// Steps whose two lateral corners were both typed as the truth, and whether all were (the
-  /// thesis's "corner classification correct in all the steps"). Steps whose truth is unknown
-  /// are not counted.
+  /// Corner classification (the thesis's Table 4.3-4.4 column, "the success ratio in edge
+  /// classification" at the corners): steps whose two lateral corners the perception typed as
+  /// the same typing does on the exact labels, and whether all were. Only the classifier
+  /// perception has such steps (exact agrees with itself; extreme types nothing).
+  int classified_steps = 0;
+  int correctly_classified_steps = 0;
+  bool classification_correct() const { return correctly_classified_steps == classified_steps; }
+  /// Corner typing against the simulator's truth (cloth_state.h), from the exact labels, so
+  /// that it measures the typing alone: steps with a known truth, and those whose two corners
+  /// the exact labels typed as the truth. Not counted for the extreme baseline.
   int typed_steps = 0;
   int correctly_typed_steps = 0;
-  bool classification_correct() const { return correctly_typed_steps == typed_steps; }
   /// Simulated and wall-clock seconds.
   double simulated_s = 0.0;
   double wall_s = 0.0;

@@ -7,7 +7,11 @@
 //    width / spacing, ny - 1 = height / spacing, rounded), particle (i, j) at column i (along
 //    the cloth's width) and row j (along its height); its four corners are (0, 0),
 //    (nx - 1, 0), (nx - 1, ny - 1), (0, ny - 1). It is drawn as a skin with the hem texture
-//    (cloth_texture.h): a band of the hem colour along the whole border.
+//    (cloth_texture.h): a band of the hem colour along the whole border. MuJoCo 2.2's grid has
+//    no bending stiffness; springs on the grid's discrete Laplacian (ClothSpec::
+//    bending_length_m, applied through sim::World::SetJointSprings) give it some. Measured
+//    (cloth_world_test): a 27 cm cloth in the thesis's initial position is 0.217 m wide limp and
+//    0.308 m with the default 0.04 m bending length.
 //  - The holding gripper "holder" and the free gripper "free" are mocap spheres. A grasp is a
 //    connect constraint from the gripper to a particle and to the particle's grid neighbours
 //    (a pinch, so that turning the gripper about z turns the cloth).
@@ -51,6 +55,12 @@ struct ClothSpec {
   double stretch_timeconst_s = 0.004;
   /// Damping of the particles' motion (N s / m), in [0, 1]: larger settles faster, swings less.
   double damping = 0.002;
+  /// Bending stiffness as the cantilever bending length (m) of textile testing (ASTM D1388:
+  /// the cube root of flexural rigidity over weight per area), in [0, 0.15]. Cotton sheeting
+  /// is about 0.02, a towel 0.03, denim 0.05. 0 is MuJoCo's limp particle grid, which hangs
+  /// narrow with its corners curled. Modelled as springs on the grid's discrete Laplacian
+  /// (cloth_world.cpp, BendingSprings).
+  double bending_length_m = 0.04;
   /// Base colour (r, g, b in [0, 1]) and pattern ("plain", "stripes" or "checker") of the
   /// texture, and the hem band's colour and width (m along the cloth), width in (0, 0.2].
   std::array<double, 3> base_rgb = {0.25, 0.35, 0.75};
@@ -153,6 +163,10 @@ class ClothWorld {
   geometry::RigidTransform X_WG(Gripper gripper) const;
   /// Moves `gripper` to X_WG at the configured speeds, stepping the simulation meanwhile.
   void MoveGripper(Gripper gripper, const geometry::RigidTransform& X_WG);
+  /// Moves both grippers at once, each along its straight line, arriving together at the
+  /// slower one's pace (a two-handed shake).
+  void MoveGrippers(const geometry::RigidTransform& X_WHolder,
+                    const geometry::RigidTransform& X_WFree);
   /// Turns `gripper` by `angle_rad` about the vertical through it (what it holds turns with
   /// it), at the configured turning speed.
   void TurnGripper(Gripper gripper, double angle_rad);
