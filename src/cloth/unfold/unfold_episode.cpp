@@ -163,20 +163,11 @@ class Episode {
           step.free_particle = world_.Held(Gripper::kFree).value_or(-1);
           result_.steps.push_back(step);
           // Unfold is its own step.
-          UnfoldStep unfold;
-          unfold.action = UnfoldAction::kUnfold;
-          unfold.side = plan.side;
-          ++result_.unfold_attempts;
-          if (!Unfold(&unfold.note)) {
-            ++result_.events.unreachable;
-            unfold.note = "unfold pose unreachable";
-            result_.steps.push_back(unfold);
+          if (!UnfoldStepRecorded(plan.side)) {
             ParkFree();
             Shake();
             continue;
           }
-          unfold.free_particle = world_.Held(Gripper::kFree).value_or(-1);
-          result_.steps.push_back(unfold);
           bool looks_spread = LooksSpread();
           if (config_.keep_frames)
             result_.frames.push_back(DrawAfterUnfold(looks_spread, "unfolded"));
@@ -529,22 +520,28 @@ class Episode {
     }
     slide.free_particle = world_.Held(Gripper::kFree).value_or(-1);
     result_.steps.push_back(slide);
-    UnfoldStep unfold;
-    unfold.action = UnfoldAction::kUnfold;
-    unfold.side = side;
-    ++result_.unfold_attempts;
-    if (!Unfold(&unfold.note)) {
-      ++result_.events.unreachable;
-      unfold.note = "unfold pose unreachable";
-      result_.steps.push_back(unfold);
-      return false;
-    }
-    unfold.free_particle = world_.Held(Gripper::kFree).value_or(-1);
-    result_.steps.push_back(unfold);
+    if (!UnfoldStepRecorded(side)) return false;
     looks_spread = LooksSpread();
     if (config_.keep_frames)
       result_.frames.push_back(DrawAfterUnfold(looks_spread, "slid and unfolded"));
     return looks_spread;
+  }
+
+  // Unfold as a step of its own: counted, recorded, and false when its pose is unreachable.
+  bool UnfoldStepRecorded(Side side) {
+    UnfoldStep unfold;
+    unfold.action = UnfoldAction::kUnfold;
+    unfold.side = side;
+    ++result_.unfold_attempts;
+    const bool reached = Unfold(&unfold.note);
+    if (reached) {
+      unfold.free_particle = world_.Held(Gripper::kFree).value_or(-1);
+    } else {
+      ++result_.events.unreachable;
+      unfold.note = "unfold pose unreachable";
+    }
+    result_.steps.push_back(unfold);
+    return reached;
   }
 
   // Pulls the free gripper level with the holder until the hem between them is taut.
