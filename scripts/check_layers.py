@@ -2,7 +2,7 @@
 """Fails if a source file includes a graspose header of a layer it may not depend on.
 
 The layers run one way (docs/architecture.md):
-    core -> geometry, camera -> io -> sim, learn -> pipelines (rigid, cloth, nbv) -> apps
+    core -> geometry, camera -> io -> sim, learn -> rl -> pipelines (rigid, cloth, nbv) -> apps
 and no pipeline includes another. Run by ctest (test "LayeredIncludes").
 """
 import pathlib
@@ -18,6 +18,7 @@ ALLOWED = {
     "io": {"core", "geometry", "camera"},
     "sim": {"core", "geometry", "camera", "io"},
     "learn": {"core", "geometry", "camera", "io"},
+    "rl": {"core", "geometry", "camera", "io", "learn"},
 }
 SHARED = set(ALLOWED)
 PIPELINES = {"rigid", "cloth", "nbv"}

@@ -77,6 +77,10 @@ Command RegisterEvalCommand(CLI::App& parent, GlobalOptions& options);
 /// The cloth pipeline: `graspose cloth <generate | train | edges | eval>`.
 Command RegisterClothCommand(CLI::App& parent, GlobalOptions& options);
 Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options);
+/// Reinforcement learning: `graspose rl pendulum` (rl/command_rl.cpp).
+Command RegisterRlCommand(CLI::App& parent, GlobalOptions& options);
+/// Next best view: `graspose nbv world` (nbv/command_nbv.cpp).
+Command RegisterNbvCommand(CLI::App& parent, GlobalOptions& options);
 
 /// The labelled split of a capture output folder (its train/), or `folder` itself.
 std::filesystem::path TrainingSplitOf(const std::filesystem::path& folder);

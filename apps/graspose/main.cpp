@@ -36,6 +36,7 @@ int Run(int argc, char** argv) {
       app::RegisterBopInfoCommand(app, options),    app::RegisterTrainCommand(app, options),
       app::RegisterPredictCommand(app, options),    app::RegisterEvalCommand(app, options),
       app::RegisterDemoCommand(app, options),       app::RegisterClothCommand(app, options),
+      app::RegisterRlCommand(app, options),         app::RegisterNbvCommand(app, options),
   };
 
   // CLI11 would answer an unknown command word with "A subcommand is required"; name it instead.

@@ -1,6 +1,8 @@
 #include "graspose/core/random.h"
 
 #include <cmath>
+#include <cstring>
+#include <sstream>
 
 #include "graspose/core/error.h"
 
@@ -11,6 +13,31 @@ uint64_t MixSeed(uint64_t value) {
   value = (value ^ (value >> 30)) * 0xBF58476D1CE4E5B9ULL;
   value = (value ^ (value >> 27)) * 0x94D049BB133111EBULL;
   return value ^ (value >> 31);
+}
+
+std::string Rng::State() const {
+  uint64_t spare_bits = 0;
+  std::memcpy(&spare_bits, &spare_normal_, sizeof(spare_bits));
+  std::ostringstream out;
+  out << "rng1 " << seed_ << " " << (has_spare_normal_ ? 1 : 0) << " " << spare_bits << " "
+      << engine_;
+  return out.str();
+}
+
+void Rng::SetState(const std::string& state) {
+  std::istringstream in(state);
+  std::string tag;
+  uint64_t seed = 0;
+  int has_spare = 0;
+  uint64_t spare_bits = 0;
+  std::mt19937_64 engine;
+  in >> tag >> seed >> has_spare >> spare_bits >> engine;
+  GRASPOSE_CHECK_ARG(!in.fail() && tag == "rng1" && (has_spare == 0 || has_spare == 1),
+                     "Rng::SetState: the text is not a generator state written by State()");
+  engine_ = engine;
+  seed_ = seed;
+  has_spare_normal_ = has_spare == 1;
+  std::memcpy(&spare_normal_, &spare_bits, sizeof(spare_bits));
 }
 
 int64_t Rng::UniformInt(int64_t low, int64_t high) {

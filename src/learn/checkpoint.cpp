@@ -8,10 +8,12 @@
 #include <torch/serialize/input-archive.h>
 #include <torch/serialize/output-archive.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
 #include <ctime>
+#include <fstream>
 #include <optional>
 #include <set>
 #include <sstream>
@@ -21,6 +23,7 @@
 
 #include "graspose/core/error.h"
 #include "graspose/core/process.h"
+#include "graspose/io/atomic_file.h"
 #include "graspose/io/json_config.h"
 #include "graspose/learn/trainer.h"
 
@@ -96,16 +99,36 @@ void CheckTensorsFinite(const torch::OrderedDict<std::string, torch::Tensor>& te
   }
 }
 
+std::string OptimizerFile(const std::string& name) { return "optimizer_" + name + ".pt"; }
+
+// The extra files a folder's manifest lists (none when it has no readable manifest).
+std::set<std::string> ListedFiles(const fs::path& dir) {
+  std::set<std::string> names;
+  try {
+    const nlohmann::json manifest = io::ReadJsonFile(dir / kManifestFile, "model manifest");
+    if (manifest.contains("files") && manifest["files"].is_array()) {
+      for (const nlohmann::json& name : manifest["files"]) {
+        if (name.is_string()) names.insert(name.get<std::string>());
+      }
+    }
+  } catch (const std::exception&) {
+  }
+  return names;
+}
+
 // Throws unless `dir` is absent, empty, or holds only model-folder files.
 void CheckReplaceable(const fs::path& dir) {
   std::error_code error;
   if (!fs::exists(dir, error)) return;
   GRASPOSE_CHECK_ARG(fs::is_directory(dir, error),
                      "SaveCheckpoint: " << QuotePath(dir) << " exists and is not a folder");
-  const std::set<std::string> known = {kModelFile, kOptimizerFile, kManifestFile};
+  std::set<std::string> known = ListedFiles(dir);
+  known.insert({kModelFile, kOptimizerFile, kManifestFile});
   for (const fs::directory_entry& entry : fs::directory_iterator(dir)) {
     const std::string name = entry.path().filename().string();
-    GRASPOSE_CHECK_ARG(known.count(name) > 0 && entry.is_regular_file(),
+    const bool named_optimizer = name.rfind("optimizer_", 0) == 0 && name.size() > 13 &&
+                                 name.compare(name.size() - 3, 3, ".pt") == 0;
+    GRASPOSE_CHECK_ARG((known.count(name) > 0 || named_optimizer) && entry.is_regular_file(),
                        "SaveCheckpoint: refusing to replace "
                            << QuotePath(dir) << ": it holds " << core::Quote(name)
                            << ", which is not part of a model folder (model.pt, optimizer.pt, "
@@ -216,18 +239,21 @@ void RequireFile(const fs::path& dir, const char* name) {
 }  // namespace
 
 nlohmann::json ToJson(const CheckpointManifest& manifest) {
-  return {{"format_version", manifest.format_version},
-          {"graspose_version", manifest.graspose_version},
-          {"model", manifest.model},
-          {"config", manifest.config},
-          {"seed", manifest.seed},
-          {"step", manifest.step},
-          {"epoch", manifest.epoch},
-          {"dataset_fingerprint", manifest.dataset_fingerprint},
-          {"metrics", manifest.metrics},
-          {"training", manifest.training},
-          {"created_utc", manifest.created_utc},
-          {"has_optimizer", manifest.has_optimizer}};
+  nlohmann::json json = {{"format_version", manifest.format_version},
+                         {"graspose_version", manifest.graspose_version},
+                         {"model", manifest.model},
+                         {"config", manifest.config},
+                         {"seed", manifest.seed},
+                         {"step", manifest.step},
+                         {"epoch", manifest.epoch},
+                         {"dataset_fingerprint", manifest.dataset_fingerprint},
+                         {"metrics", manifest.metrics},
+                         {"training", manifest.training},
+                         {"created_utc", manifest.created_utc},
+                         {"has_optimizer", manifest.has_optimizer}};
+  if (!manifest.optimizers.empty()) json["optimizers"] = manifest.optimizers;
+  if (!manifest.files.empty()) json["files"] = manifest.files;
+  return json;
 }
 
 CheckpointManifest CheckpointManifestFromJson(const nlohmann::json& json, const fs::path& folder) {
@@ -262,13 +288,43 @@ CheckpointManifest CheckpointManifestFromJson(const nlohmann::json& json, const 
   }
   manifest.created_utc = fields.ValueOr<std::string>("created_utc", "");
   manifest.has_optimizer = fields.Required<bool>("has_optimizer");
+  manifest.optimizers = fields.ValueOr<std::vector<std::string>>("optimizers", {});
+  manifest.files = fields.ValueOr<std::vector<std::string>>("files", {});
   fields.RejectUnknownKeys();
   return manifest;
 }
 
-CheckpointManifest SaveCheckpoint(const fs::path& dir, const torch::nn::Module& module,
-                                  const torch::optim::Optimizer* optimizer,
-                                  const CheckpointManifest& manifest) {
+namespace {
+
+bool IsPlainName(const std::string& name, bool allow_dot) {
+  if (name.empty() || name.front() == '.') return false;
+  for (const char c : name) {
+    const bool ok =
+        (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_' || (allow_dot && c == '.');
+    if (!ok) return false;
+  }
+  return true;
+}
+
+// Writes the folder: `single` (optimizer.pt, may be null) or the named optimizers, and the
+// extra files.
+CheckpointManifest SaveFolder(const fs::path& dir, const torch::nn::Module& module,
+                              const torch::optim::Optimizer* single,
+                              const NamedOptimizers& optimizers, const ExtraFiles& files,
+                              const CheckpointManifest& manifest) {
+  for (const auto& [name, optimizer] : optimizers) {
+    GRASPOSE_CHECK_ARG(IsPlainName(name, /*allow_dot=*/false) && optimizer != nullptr,
+                       "SaveCheckpoint: optimizer name "
+                           << core::Quote(name) << " must be [a-z0-9_]+ with an optimizer");
+  }
+  for (const auto& item : files) {
+    const std::string& name = item.first;
+    GRASPOSE_CHECK_ARG(
+        IsPlainName(name, /*allow_dot=*/true) && name != kModelFile && name != kOptimizerFile &&
+            name != kManifestFile && name.rfind("optimizer_", 0) != 0,
+        "SaveCheckpoint: extra file name "
+            << core::Quote(name) << " must be [a-z0-9_.]+ and not one of the folder's own files");
+  }
   GRASPOSE_CHECK_ARG(!dir.empty(), "SaveCheckpoint: the model folder path is empty");
   GRASPOSE_CHECK_ARG(manifest.seed < (uint64_t{1} << 63),
                      "SaveCheckpoint: seed (" << manifest.seed << ") must be below 2^63");
@@ -285,7 +341,11 @@ CheckpointManifest SaveCheckpoint(const fs::path& dir, const torch::nn::Module& 
   written.format_version = kCheckpointFormatVersion;
   written.graspose_version = core::Version();
   written.created_utc = UtcNow();
-  written.has_optimizer = optimizer != nullptr;
+  written.has_optimizer = single != nullptr;
+  written.optimizers.clear();
+  for (const auto& item : optimizers) written.optimizers.push_back(item.first);
+  written.files.clear();
+  for (const auto& item : files) written.files.push_back(item.first);
 
   const fs::path temporary = SiblingPath(dir, ".tmp-" + std::to_string(::getpid()));
   const fs::path previous = SiblingPath(dir, ".prev");
@@ -308,7 +368,20 @@ CheckpointManifest SaveCheckpoint(const fs::path& dir, const torch::nn::Module& 
       SyncPath(path, /*directory=*/false);
     };
     write_archive(kModelFile, module);
-    if (optimizer != nullptr) write_archive(kOptimizerFile, *optimizer);
+    if (single != nullptr) write_archive(kOptimizerFile, *single);
+    for (const auto& [name, optimizer] : optimizers) {
+      write_archive(OptimizerFile(name).c_str(), *optimizer);
+    }
+    for (const auto& [name, contents] : files) {
+      const fs::path path = temporary / name;
+      {
+        std::ofstream out(path, std::ios::binary);
+        out.write(contents.data(), static_cast<std::streamsize>(contents.size()));
+        out.flush();
+        GRASPOSE_CHECK_RUNTIME(out.good(), "cannot write " << QuotePath(path));
+      }
+      SyncPath(path, /*directory=*/false);
+    }
     io::WriteJsonFile(temporary / kManifestFile, ToJson(written));
     SyncPath(temporary, /*directory=*/true);
   } catch (...) {
@@ -328,22 +401,44 @@ CheckpointManifest SaveCheckpoint(const fs::path& dir, const torch::nn::Module& 
   return written;
 }
 
+}  // namespace
+
+CheckpointManifest SaveCheckpoint(const fs::path& dir, const torch::nn::Module& module,
+                                  const torch::optim::Optimizer* optimizer,
+                                  const CheckpointManifest& manifest) {
+  return SaveFolder(dir, module, optimizer, {}, {}, manifest);
+}
+
+CheckpointManifest SaveCheckpoint(const fs::path& dir, const torch::nn::Module& module,
+                                  const NamedOptimizers& optimizers, const ExtraFiles& files,
+                                  const CheckpointManifest& manifest) {
+  return SaveFolder(dir, module, nullptr, optimizers, files, manifest);
+}
+
 CheckpointManifest ReadCheckpointManifest(const fs::path& dir) {
   const fs::path manifest_path = CheckFolderAndManifest(dir);
   return CheckpointManifestFromJson(io::ReadJsonFile(manifest_path, "model manifest"), dir);
 }
 
-CheckpointManifest LoadCheckpoint(const fs::path& dir, torch::nn::Module& module,
-                                  torch::optim::Optimizer* optimizer) {
+namespace {
+
+// Restores the module, then each optimizer (file name -> optimizer), all files checked first.
+void RestoreOptimizer(const fs::path& path, torch::optim::Optimizer& optimizer,
+                      torch::serialize::InputArchive& archive) {
+  try {
+    optimizer.load(archive);
+  } catch (const c10::Error& error) {
+    GRASPOSE_THROW_RUNTIME("cannot restore the optimizer from "
+                           << QuotePath(path) << " (saved for another model or "
+                           << "optimizer type?): " << error.what_without_backtrace());
+  }
+}
+
+CheckpointManifest LoadFolder(const fs::path& dir, torch::nn::Module& module,
+                              const std::map<std::string, torch::optim::Optimizer*>& by_file) {
   const CheckpointManifest manifest = ReadCheckpointManifest(dir);
   RequireFile(dir, kModelFile);
-  if (optimizer != nullptr) {
-    GRASPOSE_CHECK_RUNTIME(manifest.has_optimizer,
-                           "model folder " << QuotePath(dir) << " was saved without optimizer "
-                                           << "state (no " << kOptimizerFile
-                                           << "), so training cannot resume from it exactly");
-    RequireFile(dir, kOptimizerFile);
-  }
+  for (const auto& item : by_file) RequireFile(dir, item.first.c_str());
   const c10::Device device = ModuleDevice(module);
   const fs::path model_path = dir / kModelFile;
   torch::serialize::InputArchive model_archive = ReadArchive(model_path, device);
@@ -354,22 +449,55 @@ CheckpointManifest LoadCheckpoint(const fs::path& dir, torch::nn::Module& module
     GRASPOSE_THROW_RUNTIME("cannot read " << QuotePath(model_path) << ": "
                                           << error.what_without_backtrace());
   }
-  std::optional<torch::serialize::InputArchive> optimizer_archive;
-  if (optimizer != nullptr) optimizer_archive = ReadArchive(dir / kOptimizerFile, device);
+  std::map<std::string, torch::serialize::InputArchive> archives;
+  for (const auto& item : by_file) archives[item.first] = ReadArchive(dir / item.first, device);
   {
     torch::NoGradGuard no_grad;
     for (PendingCopy& copy : copies) copy.target.copy_(copy.source);
   }
-  if (optimizer != nullptr) {
-    try {
-      optimizer->load(*optimizer_archive);
-    } catch (const c10::Error& error) {
-      GRASPOSE_THROW_RUNTIME("cannot restore the optimizer from "
-                             << QuotePath(dir / kOptimizerFile) << " (saved for another model or "
-                             << "optimizer type?): " << error.what_without_backtrace());
-    }
+  for (const auto& [file, optimizer] : by_file) {
+    RestoreOptimizer(dir / file, *optimizer, archives[file]);
   }
   return manifest;
+}
+
+}  // namespace
+
+CheckpointManifest LoadCheckpoint(const fs::path& dir, torch::nn::Module& module,
+                                  torch::optim::Optimizer* optimizer) {
+  if (optimizer == nullptr) return LoadFolder(dir, module, {});
+  const CheckpointManifest manifest = ReadCheckpointManifest(dir);
+  GRASPOSE_CHECK_RUNTIME(manifest.has_optimizer,
+                         "model folder " << QuotePath(dir) << " was saved without optimizer "
+                                         << "state (no " << kOptimizerFile
+                                         << "), so training cannot resume from it exactly");
+  return LoadFolder(dir, module, {{kOptimizerFile, optimizer}});
+}
+
+CheckpointManifest LoadCheckpoint(const fs::path& dir, torch::nn::Module& module,
+                                  const MutableNamedOptimizers& optimizers) {
+  const CheckpointManifest manifest = ReadCheckpointManifest(dir);
+  std::map<std::string, torch::optim::Optimizer*> by_file;
+  for (const auto& [name, optimizer] : optimizers) {
+    GRASPOSE_CHECK_ARG(optimizer != nullptr,
+                       "LoadCheckpoint: optimizer " << core::Quote(name) << " is null");
+    const bool listed = std::find(manifest.optimizers.begin(), manifest.optimizers.end(), name) !=
+                        manifest.optimizers.end();
+    GRASPOSE_CHECK_RUNTIME(listed, "model folder " << QuotePath(dir) << " has no optimizer "
+                                                   << core::Quote(name)
+                                                   << " (was it saved by another learner?)");
+    by_file[OptimizerFile(name)] = optimizer;
+  }
+  return LoadFolder(dir, module, by_file);
+}
+
+std::string ReadCheckpointFile(const fs::path& dir, const std::string& name) {
+  const CheckpointManifest manifest = ReadCheckpointManifest(dir);
+  GRASPOSE_CHECK_RUNTIME(
+      std::find(manifest.files.begin(), manifest.files.end(), name) != manifest.files.end(),
+      "model folder " << QuotePath(dir) << " has no file " << core::Quote(name)
+                      << " (was it saved by another learner?)");
+  return io::ReadFileToString(dir / name);
 }
 
 bool CheckpointExists(const fs::path& dir) {

@@ -517,6 +517,83 @@ void World::SetControl(const std::string& actuator_name, double value) {
   state_->data->ctrl[id] = value;
 }
 
+double World::JointVelocity(const std::string& joint_name) const {
+  return state_->data->qvel[JointDof(joint_name)];
+}
+
+std::pair<double, double> World::JointRange(const std::string& joint_name) const {
+  const int id = JointId(joint_name);
+  OneDofJointQposAddress(*state_, joint_name, id);
+  if (!state_->model->jnt_limited[id]) {
+    return {-std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
+  }
+  return {state_->model->jnt_range[2 * id], state_->model->jnt_range[2 * id + 1]};
+}
+
+int World::JointDof(const std::string& joint_name) const {
+  const int id = JointId(joint_name);
+  OneDofJointQposAddress(*state_, joint_name, id);
+  return state_->model->jnt_dofadr[id];
+}
+
+int World::dof_count() const { return state_->model->nv; }
+
+Eigen::MatrixXd World::BodyJacobian(int body_id, const Eigen::Vector3d& p_W) const {
+  GRASPOSE_CHECK_ARG(
+      body_id >= 0 && body_id < state_->model->nbody,
+      "BodyJacobian: body id " << body_id << " is outside [0, " << state_->model->nbody << ")");
+  const int nv = state_->model->nv;
+  std::vector<mjtNum> linear(3 * static_cast<size_t>(nv)), angular(3 * static_cast<size_t>(nv));
+  const mjtNum point[3] = {p_W.x(), p_W.y(), p_W.z()};
+  mj_jac(state_->model, state_->data, linear.data(), angular.data(), point, body_id);
+  Eigen::MatrixXd jacobian(6, nv);
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < nv; ++c) {
+      jacobian(r, c) = linear[r * nv + c];
+      jacobian(r + 3, c) = angular[r * nv + c];
+    }
+  }
+  return jacobian;
+}
+
+std::vector<Contact> World::Contacts() const {
+  std::vector<Contact> contacts;
+  const mjData* d = state_->data;
+  contacts.reserve(static_cast<size_t>(d->ncon));
+  for (int i = 0; i < d->ncon; ++i) {
+    const mjContact& c = d->contact[i];
+    contacts.push_back({c.geom1, c.geom2, c.dist, Eigen::Vector3d(c.pos[0], c.pos[1], c.pos[2])});
+  }
+  return contacts;
+}
+
+void World::SetGeomSize(const std::string& geom_name, const Eigen::Vector3d& size) {
+  const int id = GeomId(geom_name);
+  GRASPOSE_CHECK_ARG(size.allFinite() && size.minCoeff() > 0.0,
+                     "SetGeomSize: size (" << size.transpose() << ") of geom "
+                                           << core::Quote(geom_name)
+                                           << " must be finite and positive");
+  mjModel* m = state_->model;
+  for (int i = 0; i < 3; ++i) m->geom_size[3 * id + i] = size[i];
+  switch (m->geom_type[id]) {
+    case mjGEOM_BOX:
+      m->geom_rbound[id] = size.norm();
+      break;
+    case mjGEOM_SPHERE:
+      m->geom_rbound[id] = size[0];
+      break;
+    case mjGEOM_CAPSULE:
+      m->geom_rbound[id] = size[0] + size[1];
+      break;
+    case mjGEOM_CYLINDER:
+      m->geom_rbound[id] = std::hypot(size[0], size[1]);
+      break;
+    default:
+      GRASPOSE_THROW_ARG("SetGeomSize: geom " << core::Quote(geom_name)
+                                              << " is not a box, sphere, capsule or cylinder");
+  }
+}
+
 void World::SetGeomRgba(const std::string& geom_name, const Eigen::Vector4d& rgba) {
   const int id = GeomId(geom_name);
   GRASPOSE_CHECK_ARG(rgba.allFinite() && rgba.minCoeff() >= 0.0 && rgba.maxCoeff() <= 1.0,

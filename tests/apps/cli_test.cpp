@@ -3,10 +3,14 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "graspose/io/atomic_file.h"
 #include "graspose/io/image_io.h"
@@ -21,11 +25,12 @@ using ::testing::HasSubstr;
 using testing::RunCli;
 using testing::RunResult;
 
-constexpr const char* kCommands[] = {"version",     "render-demo", "camera",         "board",
-                                     "sim-capture", "capture",     "augment",        "eval-labels",
-                                     "bop-info",    "train",       "predict",        "eval",
-                                     "demo",        "cloth",       "cloth generate", "cloth train",
-                                     "cloth edges", "cloth eval",  "cloth unfold",   "cloth demo"};
+constexpr const char* kCommands[] = {
+    "version",     "render-demo", "camera",      "board",        "sim-capture",
+    "capture",     "augment",     "eval-labels", "bop-info",     "train",
+    "predict",     "eval",        "demo",        "cloth",        "cloth generate",
+    "cloth train", "cloth edges", "cloth eval",  "cloth unfold", "cloth demo",
+    "rl",          "rl pendulum", "nbv",         "nbv world"};
 
 TEST(Cli, HelpListsSubcommands) {
   const RunResult run = RunCli("--help");
@@ -310,6 +315,64 @@ TEST(Cli, CaptureWithWrongDictionarySaysSo) {
                "/object.json --out " + (dir / "labels").string());
   EXPECT_EQ(run.exit_code, 1);
   EXPECT_THAT(run.err, HasSubstr("dictionary"));
+}
+
+// SAC on a short Pendulum: trains, evaluates, resumes as done, evaluates the saved policy; bad
+// configs and a missing policy get one line naming the value.
+TEST(Cli, RlPendulumTrainsEvaluatesAndNamesBadInput) {
+  testing::TempDir dir;
+  io::WriteFileAtomically(dir / "tiny.json", R"({"training": {"sac": {"hidden": [16, 16],
+      "batch_size": 32}, "learning_starts": 50, "eval_every": 100, "eval_episodes": 1},
+      "pendulum": {"horizon": 50}})");
+  const std::string out = (dir / "run").string();
+  const std::string common = " --config " + (dir / "tiny.json").string() + " --out " + out;
+  const RunResult run = RunCli("rl pendulum --seeds 4 --steps 200 --quiet --json" + common);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const nlohmann::json result = nlohmann::json::parse(run.out);
+  ASSERT_EQ(result.at("runs").size(), 1u);
+  EXPECT_EQ(result.at("runs")[0].at("evaluations").size(), 2u);  // at 100 and 200
+  EXPECT_TRUE(std::filesystem::exists(dir / "run" / "pendulum_eval.png"));
+  EXPECT_TRUE(std::filesystem::exists(dir / "run" / "seed_4" / "checkpoint" / "replay.bin"));
+  const RunResult policy =
+      RunCli("rl pendulum --seeds 4 --json --policy " + out + "/seed_4" + common);
+  ASSERT_EQ(policy.exit_code, 0) << policy.err;
+  EXPECT_EQ(nlohmann::json::parse(policy.out).at("episodes"), 1);
+
+  io::WriteFileAtomically(dir / "zero.json", R"({"pendulum": {"horizon": 0}})");
+  const RunResult zero = RunCli("rl pendulum --config " + (dir / "zero.json").string() + " --out " +
+                                (dir / "z").string());
+  EXPECT_EQ(zero.exit_code, 1);
+  EXPECT_THAT(zero.err, HasSubstr("horizon must be >= 1 step, got 0"));
+  EXPECT_EQ(std::count(zero.err.begin(), zero.err.end(), '\n'), 1) << zero.err;
+  const RunResult missing = RunCli("rl pendulum --policy " + (dir / "none").string());
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_THAT(missing.err, HasSubstr("does not exist"));
+  EXPECT_EQ(std::count(missing.err.begin(), missing.err.end(), '\n'), 1) << missing.err;
+}
+
+TEST(Cli, NbvWorldDrivesTheScriptedPathAndNamesBadInput) {
+  testing::TempDir dir;
+  io::WriteFileAtomically(dir / "small.json", R"({"image_width_px": 48, "image_height_px": 48,
+                                                  "horizon": 40})");
+  const RunResult run = RunCli("nbv world --seed 2 --occluders 2 --frames 4 --json --config " +
+                               (dir / "small.json").string() + " --out " + dir.path().string());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const nlohmann::json result = nlohmann::json::parse(run.out);
+  EXPECT_EQ(result.at("steps"), 40);  // the horizon cuts the path
+  EXPECT_EQ(result.at("scenario").at("occluders").size(), 2u);
+  EXPECT_GT(result.at("timing").at("steps_per_s").get<double>(), 0.0);
+  EXPECT_TRUE(std::filesystem::exists(dir / "world_2.png"));
+  for (const auto& [field, message] : std::vector<std::pair<std::string, std::string>>{
+           {R"({"horizon": 0})", "horizon must be >= 1 step, got 0"},
+           {R"({"max_translation_m": 0})", "max_translation_m must be in (0, 0.2] m, got 0"},
+           {R"({"max_rotation_rad": -1})", "max_rotation_rad must be in (0, 0.5] rad, got -1"}}) {
+    io::WriteFileAtomically(dir / "bad.json", field);
+    const RunResult bad = RunCli("nbv world --config " + (dir / "bad.json").string() + " --out " +
+                                 dir.path().string());
+    EXPECT_EQ(bad.exit_code, 1) << field;
+    EXPECT_THAT(bad.err, HasSubstr(message));
+    EXPECT_EQ(std::count(bad.err.begin(), bad.err.end(), '\n'), 1) << bad.err;
+  }
 }
 
 }  // namespace

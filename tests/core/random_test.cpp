@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 namespace graspose::core {
@@ -80,6 +82,21 @@ TEST(Rng, ForkIsIndependentOfParentUse) {
   Rng fork_after = parent.Fork(4);
   EXPECT_EQ(fork_before.Uniform01(), fork_after.Uniform01());
   EXPECT_NE(parent.Fork(4).Uniform01(), parent.Fork(5).Uniform01());
+}
+
+TEST(Rng, StateRestoresTheExactSequenceWithASpareNormal) {
+  Rng rng(17);
+  rng.Normal();  // leaves a spare normal sample
+  const std::string state = rng.State();
+  std::vector<double> expected;
+  for (int i = 0; i < 5; ++i) expected.push_back(rng.Normal());
+  expected.push_back(rng.Uniform01());
+  Rng restored(999);
+  restored.SetState(state);
+  EXPECT_EQ(restored.seed(), 17u);
+  for (int i = 0; i < 5; ++i) EXPECT_EQ(restored.Normal(), expected[i]);
+  EXPECT_EQ(restored.Uniform01(), expected[5]);
+  EXPECT_THROW(restored.SetState("not a state"), std::invalid_argument);
 }
 
 }  // namespace

@@ -28,6 +28,7 @@ namespace graspose::learn {
 namespace {
 
 namespace fs = std::filesystem;
+using graspose::testing::FileNames;
 using graspose::testing::LearnMessageOf;
 using graspose::testing::TempDir;
 using ::testing::AllOf;
@@ -133,6 +134,65 @@ TEST_F(CheckpointTest, RestoredOptimizerTakesTheSameNextStep) {
   LoadCheckpoint(dir, *fresh, nullptr);
   Train(fresh, fresh_optimizer, images_, 1);
   EXPECT_FALSE(SameTensors(Snapshot(*net), Snapshot(*fresh)));
+}
+
+TEST_F(CheckpointTest, NamedOptimizersAndExtraFilesRoundTripAndResumeExactly) {
+  SeedTorch(5);
+  ResNet net(SmallConfig());
+  std::vector<torch::Tensor> first, second;
+  for (const auto& item : net->named_parameters()) {
+    (item.key().rfind("fc", 0) == 0 ? second : first).push_back(item.value());
+  }
+  torch::optim::Adam body(first, torch::optim::AdamOptions(1e-2));
+  torch::optim::Adam head(second, torch::optim::AdamOptions(3e-2));
+  const auto train_both = [&](ResNet& module, torch::optim::Adam& a, torch::optim::Adam& b) {
+    a.zero_grad();
+    b.zero_grad();
+    module->forward(images_).pow(2).mean().backward();
+    a.step();
+    b.step();
+  };
+  train_both(net, body, head);
+  const fs::path dir = temp_ / "model";
+  const CheckpointManifest written = SaveCheckpoint(
+      dir, *net, NamedOptimizers{{"body", &body}, {"head", &head}},
+      ExtraFiles{{"state.json", "{\"step\": 1}"}, {"replay.bin", std::string("\0\1", 2)}},
+      ExampleManifest(net->config(), 1));
+  EXPECT_EQ(written.optimizers, (std::vector<std::string>{"body", "head"}));
+  EXPECT_EQ(written.files, (std::vector<std::string>{"replay.bin", "state.json"}));
+  EXPECT_EQ(FileNames(dir),
+            (std::vector<std::string>{"manifest.json", "model.pt", "optimizer_body.pt",
+                                      "optimizer_head.pt", "replay.bin", "state.json"}));
+  EXPECT_EQ(ReadCheckpointFile(dir, "replay.bin"), std::string("\0\1", 2));
+  train_both(net, body, head);  // the step a resumed run must repeat
+
+  SeedTorch(6);
+  ResNet resumed(SmallConfig());
+  std::vector<torch::Tensor> resumed_first, resumed_second;
+  for (const auto& item : resumed->named_parameters()) {
+    (item.key().rfind("fc", 0) == 0 ? resumed_second : resumed_first).push_back(item.value());
+  }
+  torch::optim::Adam resumed_body(resumed_first, torch::optim::AdamOptions(1e-2));
+  torch::optim::Adam resumed_head(resumed_second, torch::optim::AdamOptions(3e-2));
+  LoadCheckpoint(dir, *resumed,
+                 MutableNamedOptimizers{{"body", &resumed_body}, {"head", &resumed_head}});
+  train_both(resumed, resumed_body, resumed_head);
+  EXPECT_TRUE(SameTensors(Snapshot(*net), Snapshot(*resumed)));
+
+  // Resaving over it works (its extra files are its own); unknown names are refused.
+  SaveCheckpoint(dir, *net, NamedOptimizers{{"body", &body}}, ExtraFiles{},
+                 ExampleManifest(net->config(), 2));
+  EXPECT_EQ(FileNames(dir),
+            (std::vector<std::string>{"manifest.json", "model.pt", "optimizer_body.pt"}));
+  EXPECT_THAT(LearnMessageOf<std::runtime_error>([&] {
+                LoadCheckpoint(dir, *resumed, MutableNamedOptimizers{{"head", &resumed_head}});
+              }),
+              HasSubstr("has no optimizer \"head\""));
+  EXPECT_THAT(LearnMessageOf<std::runtime_error>([&] { ReadCheckpointFile(dir, "state.json"); }),
+              HasSubstr("has no file \"state.json\""));
+  EXPECT_THROW(SaveCheckpoint(dir, *net, NamedOptimizers{}, ExtraFiles{{"model.pt", ""}},
+                              ExampleManifest(net->config(), 2)),
+               std::invalid_argument);
 }
 
 TEST_F(CheckpointTest, WeightsFileIsTorchsOwnModuleFormat) {

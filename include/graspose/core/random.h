@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <random>
+#include <string>
 
 namespace graspose::core {
 
@@ -29,6 +30,12 @@ class Rng {
   /// A new generator for sub-task `stream` whose sequence is independent of this one's use:
   /// Fork(k) depends only on the seed and k, so parallel workers reproduce exactly.
   Rng Fork(uint64_t stream) const;
+
+  /// The generator's whole state as text (the engine's words, the spare normal sample and the
+  /// seed), so that a checkpoint restores the exact sequence.
+  std::string State() const;
+  /// Restores a State(). Throws std::invalid_argument if `state` is not one.
+  void SetState(const std::string& state);
 
   /// The seed this generator was built with.
   uint64_t seed() const { return seed_; }

@@ -17,4 +17,9 @@ struct ErrorStats {
 /// Computes ErrorStats of `values` (any order; NaN is rejected with std::invalid_argument).
 ErrorStats ComputeErrorStats(std::vector<double> values);
 
+/// The mean of `values` (0 when empty).
+double Mean(const std::vector<double>& values);
+/// The population standard deviation of `values` (NumPy's np.std; 0 when empty).
+double StandardDeviation(const std::vector<double>& values);
+
 }  // namespace graspose::core

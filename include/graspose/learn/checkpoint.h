@@ -6,6 +6,10 @@
 //   optimizer.pt   the optimizer's state (torch::save(optimizer)), when one was given,
 //   manifest.json  CheckpointManifest: format and graspose version, the network's config,
 //                  seed, step, dataset fingerprint, metrics and creation time.
+// A learner with several optimizers (SAC: actor, critics, temperature) saves each as
+// optimizer_<name>.pt, and a learner with more state than tensors (a replay buffer, a random
+// generator) adds named files; the manifest lists both ("optimizers", "files"), and they are
+// written and replaced atomically with the rest.
 //
 // Saving is atomic at the folder level. SaveCheckpoint(dir, ...) runs
 //   1. write every file into "<dir>.tmp-<pid>" (removed first if a crashed run left it) and
@@ -25,8 +29,10 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 namespace torch {
 namespace nn {
@@ -71,6 +77,11 @@ struct CheckpointManifest {
   std::string created_utc;
   /// Whether optimizer.pt is present; set by SaveCheckpoint.
   bool has_optimizer = false;
+  /// Names of the named optimizers (optimizer_<name>.pt); set by SaveCheckpoint. Written to
+  /// the manifest only when not empty.
+  std::vector<std::string> optimizers;
+  /// Names of the extra files; set by SaveCheckpoint. Written only when not empty.
+  std::vector<std::string> files;
 };
 
 /// Every field of `manifest`.
@@ -107,6 +118,31 @@ CheckpointManifest SaveCheckpoint(const std::filesystem::path& dir, const torch:
 /// std::invalid_argument naming the field for a malformed manifest.
 CheckpointManifest LoadCheckpoint(const std::filesystem::path& dir, torch::nn::Module& module,
                                   torch::optim::Optimizer* optimizer);
+
+/// A model folder's named optimizers, by name ([a-z0-9_]+): optimizer_<name>.pt each.
+using NamedOptimizers = std::map<std::string, const torch::optim::Optimizer*>;
+/// The same, to restore into.
+using MutableNamedOptimizers = std::map<std::string, torch::optim::Optimizer*>;
+/// Extra files of a model folder: name ([a-z0-9_.]+, not one of the folder's own files) ->
+/// contents.
+using ExtraFiles = std::map<std::string, std::string>;
+
+/// SaveCheckpoint with several named optimizers (none null) and extra files instead of one
+/// optimizer. Throws as SaveCheckpoint, and std::invalid_argument naming a bad name.
+CheckpointManifest SaveCheckpoint(const std::filesystem::path& dir, const torch::nn::Module& module,
+                                  const NamedOptimizers& optimizers, const ExtraFiles& files,
+                                  const CheckpointManifest& manifest);
+
+/// LoadCheckpoint of a folder saved with named optimizers: restores each of `optimizers`
+/// (every one must be in the folder) and returns the manifest; the extra files are read with
+/// ReadCheckpointFile. Throws as LoadCheckpoint, and std::runtime_error naming an optimizer
+/// the folder lacks.
+CheckpointManifest LoadCheckpoint(const std::filesystem::path& dir, torch::nn::Module& module,
+                                  const MutableNamedOptimizers& optimizers);
+
+/// The contents of the extra file `name` of the model folder `dir`. Throws std::runtime_error
+/// naming the folder when the manifest does not list it or it cannot be read.
+std::string ReadCheckpointFile(const std::filesystem::path& dir, const std::string& name);
 
 /// Reads only manifest.json of the model folder `dir` (to build the module from its config
 /// before LoadCheckpoint). Throws std::runtime_error as LoadCheckpoint for a missing folder or

@@ -86,6 +86,17 @@ struct JointSpring {
   double damping = 0.0;
 };
 
+/// A contact MuJoCo found in the last Step() or Forward(): two geoms within their margins.
+struct Contact {
+  int geom1 = -1;
+  int geom2 = -1;
+  /// Signed distance between the geoms (m): negative when they penetrate, positive up to the
+  /// margin when they are near.
+  double distance_m = 0.0;
+  /// The contact point in the world (m).
+  Eigen::Vector3d p_W = Eigen::Vector3d::Zero();
+};
+
 /// A loaded MuJoCo model with its simulation state. Movable, not copyable; a moved-from World
 /// may only be assigned to or destroyed.
 class World {
@@ -190,6 +201,28 @@ class World {
   void SetJointSprings(const std::vector<JointSpring>& springs);
   /// Zeroes every joint velocity (after moving things by hand).
   void ZeroVelocities();
+
+  /// The velocity of a 1-DoF joint (rad/s or m/s). Throws like JointPosition().
+  double JointVelocity(const std::string& joint_name) const;
+  /// The range [min, max] of a 1-DoF joint (rad or m), or (-inf, inf) when it is not limited.
+  /// Throws like JointPosition().
+  std::pair<double, double> JointRange(const std::string& joint_name) const;
+  /// The index of a 1-DoF joint's degree of freedom: its column in BodyJacobian(). Throws like
+  /// JointPosition().
+  int JointDof(const std::string& joint_name) const;
+  /// Degrees of freedom of the model (MuJoCo's nv).
+  int dof_count() const;
+  /// The Jacobian of the point p_W (m) moving with body `body_id`: rows 0-2 its linear
+  /// velocity, rows 3-5 the body's angular velocity, both in the world frame, per unit velocity
+  /// of each degree of freedom (6 x dof_count()). Throws std::invalid_argument for a bad id.
+  Eigen::MatrixXd BodyJacobian(int body_id, const Eigen::Vector3d& p_W) const;
+  /// The contacts of the last Step() or Forward() (empty before either).
+  std::vector<Contact> Contacts() const;
+  /// Sets the size of geom `name` (MuJoCo's geom_size: a box's half extents, a sphere's radius,
+  /// ...) and its bounding radius for collisions. Takes effect at once for rendering and at the
+  /// next Step() or Forward() for contacts. Throws std::invalid_argument for an unknown name or
+  /// a size that is not finite and positive.
+  void SetGeomSize(const std::string& geom_name, const Eigen::Vector3d& size);
 
   /// Sets the colour of geom `name`: (r, g, b, a), each in [0, 1]. Takes effect at the next
   /// render. Throws std::invalid_argument for an unknown name or a value outside [0, 1].

@@ -11,6 +11,7 @@
 #include "graspose/core/math.h"
 #include "graspose/core/random.h"
 #include "graspose/io/config_archive.h"
+#include "graspose/io/filmstrip.h"
 
 namespace graspose::cloth {
 
@@ -894,30 +895,11 @@ cv::Mat DrawLabelOverlay(const cv::Mat& depth, const cv::Mat& labels, const cv::
 
 cv::Mat UnfoldFilmstrip(const UnfoldEpisode& episode, int columns, int tile_width_px) {
   GRASPOSE_CHECK_ARG(!episode.frames.empty(), "UnfoldFilmstrip: the episode kept no frames");
-  GRASPOSE_CHECK_ARG(columns >= 1 && tile_width_px >= 32,
-                     "UnfoldFilmstrip: columns (" << columns << ") must be >= 1 and tile_width_px ("
-                                                  << tile_width_px << ") >= 32");
-  const cv::Size source = episode.frames.front().size();
-  const int tile_h = tile_width_px * source.height / source.width;
-  const int count = static_cast<int>(episode.frames.size());
-  const int cols = std::min(columns, count);
-  const int rows = (count + cols - 1) / cols;
-  const int title_h = 28;
-  cv::Mat strip(title_h + rows * tile_h, cols * tile_width_px, CV_8UC3, cv::Scalar(40, 40, 40));
-  for (int k = 0; k < count; ++k) {
-    cv::Mat tile;
-    cv::resize(episode.frames[static_cast<size_t>(k)], tile, cv::Size(tile_width_px, tile_h), 0, 0,
-               cv::INTER_AREA);
-    tile.copyTo(strip(cv::Rect((k % cols) * tile_width_px, title_h + (k / cols) * tile_h,
-                               tile_width_px, tile_h)));
-  }
   const std::string title = "cloth " + episode.cloth + ", seed " + std::to_string(episode.seed) +
                             ", " + UnfoldPerceptionName(episode.perception) + ": " +
                             (episode.success ? "spread" : UnfoldFailureName(episode.failure));
-  cv::putText(strip, title, cv::Point(6, 19), cv::FONT_HERSHEY_SIMPLEX, 0.55,
-              episode.success ? cv::Scalar(120, 255, 120) : cv::Scalar(120, 120, 255), 1,
-              cv::LINE_AA);
-  return strip;
+  return io::TileFilmstrip(episode.frames, columns, tile_width_px, title,
+                           episode.success ? cv::Scalar(120, 255, 120) : cv::Scalar(120, 120, 255));
 }
 
 }  // namespace graspose::cloth

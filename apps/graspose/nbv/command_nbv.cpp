@@ -1,0 +1,254 @@
+// graspose nbv: the next-best-view pipeline (thesis ch. 5). `nbv world` builds a scenario of the
+// arm world for a seed, drives the wrist camera along a scripted path (up, over the cube, then
+// round it at 45 deg elevation) and writes a filmstrip of the wrist camera beside a scene view,
+// with the time a step spends in IK, MuJoCo and rendering.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
+
+#include "command.h"
+#include "graspose/core/error.h"
+#include "graspose/core/format.h"
+#include "graspose/core/math.h"
+#include "graspose/geometry/rotation.h"
+#include "graspose/io/atomic_file.h"
+#include "graspose/io/config_archive.h"
+#include "graspose/io/filmstrip.h"
+#include "graspose/io/image_io.h"
+#include "graspose/io/json_config.h"
+#include "graspose/nbv/world/arm_world.h"
+
+namespace graspose::app {
+namespace {
+
+namespace fs = std::filesystem;
+using Vector6d = Eigen::Matrix<double, 6, 1>;
+
+struct WorldOptions {
+  std::string out = "out/nbv/world";
+  std::string config;
+  int64_t seed = 1;
+  int occluders = -1;
+  int frames = 12;
+};
+
+double Seconds(std::chrono::steady_clock::time_point since) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
+}
+
+// The scripted path: waypoints of the tool (camera) pose.
+std::vector<geometry::RigidTransform> ScriptedPath(const nbv::ArmWorld& world) {
+  const Eigen::Vector3d cube = world.scenario().X_WO.translation();
+  const geometry::RigidTransform home = world.X_WT();
+  std::vector<geometry::RigidTransform> path;
+  path.emplace_back(home.rotation(), home.translation() + Eigen::Vector3d(0, 0, 0.1));
+  path.push_back(nbv::ViewPose(cube + Eigen::Vector3d(0, 0, 0.35), cube));
+  // Round the cube at 45 deg elevation, 30 cm away, from the robot's side to the far side.
+  for (const double azimuth_deg : {-90.0, -45.0, 0.0, 45.0, 90.0, 135.0, 180.0}) {
+    const double a = core::Radians(azimuth_deg);
+    const Eigen::Vector3d offset(0.3 * std::cos(0.25 * core::kPi) * std::cos(a),
+                                 0.3 * std::cos(0.25 * core::kPi) * std::sin(a),
+                                 0.3 * std::sin(0.25 * core::kPi));
+    path.push_back(nbv::ViewPose(cube + offset, cube));
+  }
+  return path;
+}
+
+CommandResult RunWorld(const WorldOptions& settings, const GlobalOptions& options) {
+  nbv::ArmWorldConfig config;
+  if (!settings.config.empty()) {
+    config = nbv::ArmWorldConfigFromJson(io::ReadJsonFile(settings.config), settings.config);
+  }
+  if (settings.occluders >= 0) config.occluders = settings.occluders;
+  config.ValidateOrThrow();
+  GRASPOSE_CHECK_ARG(settings.frames >= 1, "--frames must be >= 1, got " << settings.frames);
+
+  nbv::ArmWorld world(config);
+  world.Reset(static_cast<uint64_t>(settings.seed));
+  const std::vector<geometry::RigidTransform> path = ScriptedPath(world);
+  sim::RenderOptions render;
+  render.segmentation = true;
+
+  struct Frame {
+    int step;
+    cv::Mat wrist;
+    cv::Mat scene;
+  };
+  std::vector<Frame> kept;
+  nlohmann::json trajectory = nlohmann::json::array();
+  double ik_s = 0.0, physics_s = 0.0, render_s = 0.0;
+  int collisions = 0, reached = 0;
+  const int per_waypoint = 60;
+  std::vector<int> waypoint_steps;
+  const auto render_wrist = [&] {
+    const auto start = std::chrono::steady_clock::now();
+    sim::RenderResult image = world.RenderWrist(render);
+    render_s += Seconds(start);
+    return image;
+  };
+  int visible_cube_px = 0, visible_red_px = 0;
+  const int red_geom = world.world().GeomId("target_red_face");
+  for (const geometry::RigidTransform& goal : path) {
+    bool at_goal = false;
+    for (int k = 0; k < per_waypoint && !world.done(); ++k) {
+      const geometry::RigidTransform X = world.X_WT();
+      at_goal = (X.translation() - goal.translation()).norm() < 1e-3 &&
+                geometry::GeodesicAngle(X.rotation(), goal.rotation()) < core::Radians(0.1);
+      if (at_goal) break;
+      const nbv::ArmStep step = world.Step(nbv::PoseServo(X, goal, config));
+      ik_s += step.ik_s;
+      physics_s += step.physics_s;
+      collisions += step.collided;
+      const sim::RenderResult image = render_wrist();
+      visible_cube_px = cv::countNonZero(image.body_id == world.target_body_id());
+      visible_red_px = cv::countNonZero(image.geom_id == red_geom);
+      const Eigen::Vector3d p = world.X_WT().translation();
+      trajectory.push_back({{"step", world.steps()},
+                            {"p_WT_m", {p.x(), p.y(), p.z()}},
+                            {"collided", step.collided},
+                            {"contacts", step.contacts},
+                            {"cube_px", visible_cube_px},
+                            {"red_px", visible_red_px}});
+      kept.push_back({world.steps(), image.rgb, cv::Mat()});
+    }
+    reached += at_goal;
+    waypoint_steps.push_back(world.steps());
+  }
+  GRASPOSE_CHECK_RUNTIME(!kept.empty(), "nbv world: the scripted path took no step");
+
+  // The filmstrip: `frames` steps evenly spread, each the wrist camera beside the scene.
+  std::vector<cv::Mat> tiles;
+  const int count = std::min(settings.frames, static_cast<int>(kept.size()));
+  std::vector<int> picks;
+  for (int i = 0; i < count; ++i) {
+    picks.push_back(count == 1 ? static_cast<int>(kept.size()) - 1
+                               : i * (static_cast<int>(kept.size()) - 1) / (count - 1));
+  }
+  // Replay to render the scene views at the picked steps (the scene camera is slower).
+  world.Reset(static_cast<uint64_t>(settings.seed));
+  {
+    size_t next_pick = 0;
+    int step_index = 0;
+    for (const geometry::RigidTransform& goal : path) {
+      for (int k = 0; k < per_waypoint && !world.done() && next_pick < picks.size(); ++k) {
+        const geometry::RigidTransform X = world.X_WT();
+        if ((X.translation() - goal.translation()).norm() < 1e-3 &&
+            geometry::GeodesicAngle(X.rotation(), goal.rotation()) < core::Radians(0.1)) {
+          break;
+        }
+        world.Step(nbv::PoseServo(X, goal, config));
+        if (step_index == picks[next_pick]) {
+          cv::Mat wrist;
+          cv::resize(kept[static_cast<size_t>(step_index)].wrist, wrist,
+                     cv::Size(240, 240 * config.image_height_px / config.image_width_px), 0, 0,
+                     cv::INTER_NEAREST);
+          cv::Mat tile = io::SideBySide(wrist, world.RenderScene(320, 240));
+          cv::putText(tile, "step " + std::to_string(world.steps()), cv::Point(6, 18),
+                      cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+          tiles.push_back(tile);
+          ++next_pick;
+        }
+        ++step_index;
+      }
+    }
+  }
+  const int steps = static_cast<int>(kept.size());
+  const std::string stem = "world_" + std::to_string(settings.seed);
+  const fs::path strip_path = fs::path(settings.out) / (stem + ".png");
+  std::ostringstream title;
+  title << "nbv world, seed " << settings.seed << ", " << config.occluders
+        << " occluder(s): wrist camera | scene, " << steps << " scripted steps";
+  io::WriteImage(strip_path, io::TileFilmstrip(tiles, 3, 560, title.str()));
+
+  const double step_s = (ik_s + physics_s + render_s) / steps;
+  CommandResult result;
+  result.data = {{"seed", settings.seed},
+                 {"config", nbv::ToJson(config)},
+                 {"scenario", nbv::ToJson(world.scenario())},
+                 {"steps", steps},
+                 {"waypoints", path.size()},
+                 {"waypoints_reached", reached},
+                 {"waypoint_end_steps", waypoint_steps},
+                 {"collisions", collisions},
+                 {"last_view", {{"cube_px", visible_cube_px}, {"red_px", visible_red_px}}},
+                 {"timing",
+                  {{"steps_per_s", 1.0 / step_s},
+                   {"ik_ms", 1e3 * ik_s / steps},
+                   {"physics_ms", 1e3 * physics_s / steps},
+                   {"render_ms", 1e3 * render_s / steps},
+                   {"image_px", {config.image_width_px, config.image_height_px}}}},
+                 {"filmstrip", strip_path.string()},
+                 {"trajectory", trajectory}};
+  io::WriteJsonFile(fs::path(settings.out) / (stem + ".json"), result.data);
+  std::ostringstream text;
+  text << "nbv world, seed " << settings.seed << ", " << config.occluders << " occluder(s)\n"
+       << "  cube at (" << core::Fixed(world.scenario().X_WO.translation().x(), 3) << ", "
+       << core::Fixed(world.scenario().X_WO.translation().y(), 3) << ") m, red face towards ("
+       << core::Fixed(world.scenario().red_normal_W().x(), 2) << ", "
+       << core::Fixed(world.scenario().red_normal_W().y(), 2) << ")\n"
+       << "  scripted path: " << steps << " steps, " << reached << " of " << path.size()
+       << " waypoints reached, " << collisions << " refused moves (collisions)\n"
+       << "  a step (" << config.image_width_px << " x " << config.image_height_px
+       << " RGB-D + segmentation): " << core::Fixed(1e3 * step_s, 2) << " ms = IK "
+       << core::Fixed(1e3 * ik_s / steps, 3) << " + MuJoCo "
+       << core::Fixed(1e3 * physics_s / steps, 3) << " + render "
+       << core::Fixed(1e3 * render_s / steps, 2) << " ms (" << core::Fixed(1.0 / step_s, 0)
+       << " steps/s)\n"
+       << "  filmstrip: " << strip_path.string() << "\n";
+  result.text = text.str();
+  (void)options;
+  return result;
+}
+
+}  // namespace
+
+Command RegisterNbvCommand(CLI::App& parent, GlobalOptions& options) {
+  Command command;
+  command.app = parent.add_subcommand(
+      "nbv",
+      "Next best view (thesis ch. 5): the arm world with the wrist RGB-D camera, the red-faced "
+      "cube and occluders");
+  command.app->require_subcommand(1);
+  command.app->footer(
+      "Example:\n"
+      "  graspose nbv world --seed 3 --occluders 2 --out out/nbv/world\n"
+      "Commands: world. Options of every command: --json, --quiet, --threads, --log-level.");
+  auto* settings = new WorldOptions();  // Lives as long as the process.
+  CLI::App* world = command.app->add_subcommand(
+      "world",
+      "Build a scenario for a seed and drive the wrist camera along a scripted path: up, over "
+      "the cube, then round it at 45 deg elevation; write a filmstrip (wrist camera | scene)");
+  world->footer(
+      "Example:\n"
+      "  graspose nbv world --seed 3 --occluders 1 --out out/nbv/world --json\n"
+      "Output: world_SEED.png (filmstrip), world_SEED.json (config, scenario, per-step tool\n"
+      "position, collisions, cube and red-face pixels seen, time per step in IK, MuJoCo and\n"
+      "rendering).");
+  world->add_option("--out", settings->out, "Output folder")->capture_default_str();
+  world->add_option("--config", settings->config, "JSON config (ArmWorldConfig fields)")
+      ->check(CLI::ExistingFile);
+  world->add_option("--seed", settings->seed, "Scenario seed (>= 0)")
+      ->check(AtLeast(0))
+      ->capture_default_str();
+  world
+      ->add_option("--occluders", settings->occluders,
+                   "Occluding boxes: 0, 1 (between cube and robot) or 2 (default: the config's, 0)")
+      ->check(IntRange(0, 2));
+  world->add_option("--frames", settings->frames, "Filmstrip tiles")
+      ->check(IntRange(1, 100))
+      ->capture_default_str();
+  AddGlobalFlags(*world, options);
+  DescribeThreads(*world, "unused (the world renders on one thread)");
+  AddGlobalFlags(*command.app, options);
+  command.run = [settings, world, &options] {
+    GRASPOSE_CHECK_INTERNAL(world->parsed(), "nbv: no subcommand ran");
+    return RunWorld(*settings, options);
+  };
+  return command;
+}
+
+}  // namespace graspose::app
