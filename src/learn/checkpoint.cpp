@@ -132,7 +132,7 @@ void CheckReplaceable(const fs::path& dir) {
                        "SaveCheckpoint: refusing to replace "
                            << QuotePath(dir) << ": it holds " << core::Quote(name)
                            << ", which is not part of a model folder (model.pt, optimizer.pt, "
-                           << "manifest.json)");
+                           << "optimizer_<name>.pt, manifest.json and the files it lists)");
   }
 }
 
@@ -439,6 +439,8 @@ CheckpointManifest LoadFolder(const fs::path& dir, torch::nn::Module& module,
   const CheckpointManifest manifest = ReadCheckpointManifest(dir);
   RequireFile(dir, kModelFile);
   for (const auto& item : by_file) RequireFile(dir, item.first.c_str());
+  // The extra files are read by the caller after this returns: check them before any copy.
+  for (const std::string& name : manifest.files) RequireFile(dir, name.c_str());
   const c10::Device device = ModuleDevice(module);
   const fs::path model_path = dir / kModelFile;
   torch::serialize::InputArchive model_archive = ReadArchive(model_path, device);

@@ -1,4 +1,7 @@
 # The next-best-view pipeline (thesis ch. 5), one static library a concern, mirrored under
-# include/graspose/nbv/<room>/ and tests/nbv/. world: the arm, the wrist camera, the cube and the
-# occluders.
+# include/graspose/nbv/<room>/ and tests/nbv/<room>/. Rooms depend one way: world (the arm, the
+# wrist camera, the cube, the occluders); reward (eq. 5.1) on world; policy (the baselines and
+# the episode score) on both.
 add_subdirectory(world)
+add_subdirectory(reward)
+add_subdirectory(policy)

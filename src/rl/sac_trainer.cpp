@@ -1,5 +1,7 @@
 #include "graspose/rl/sac_trainer.h"
 
+#include <ATen/Parallel.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -7,6 +9,7 @@
 
 #include "graspose/core/error.h"
 #include "graspose/core/format.h"
+#include "graspose/core/log.h"
 #include "graspose/core/process.h"
 #include "graspose/core/statistics.h"
 #include "graspose/io/atomic_file.h"
@@ -33,6 +36,8 @@ struct RunState {
   int64_t episode = 0;
   int64_t updates = 0;
   double train_time_s = 0.0;
+  /// Seconds spent in updates, all runs.
+  double update_time_s = 0.0;
   std::vector<SacEvaluation> evaluations;
 };
 
@@ -71,9 +76,14 @@ void SaveRun(const fs::path& dir, SacAgent& agent, const ReplayBuffer& buffer, c
   nlohmann::json evaluations = nlohmann::json::array();
   for (const SacEvaluation& evaluation : state.evaluations)
     evaluations.push_back(ToJson(evaluation));
-  const nlohmann::json run = {{"step", state.step},       {"episode", state.episode},
-                              {"updates", state.updates}, {"train_time_s", state.train_time_s},
-                              {"rng", rng.State()},       {"evaluations", evaluations}};
+  const nlohmann::json run = {{"step", state.step},
+                              {"episode", state.episode},
+                              {"updates", state.updates},
+                              {"train_time_s", state.train_time_s},
+                              {"update_time_s", state.update_time_s},
+                              {"torch_threads", at::get_num_threads()},
+                              {"rng", rng.State()},
+                              {"evaluations", evaluations}};
   learn::CheckpointManifest manifest;
   manifest.model = kModelName;
   manifest.config = ModelConfig(config.sac, env, agent.observation_dim(), agent.action_dim());
@@ -103,6 +113,13 @@ RunState LoadRun(const fs::path& dir, SacAgent& agent, ReplayBuffer* buffer, cor
   state.episode = fields.Required<int64_t>("episode");
   state.updates = fields.Required<int64_t>("updates");
   state.train_time_s = fields.Required<double>("train_time_s");
+  state.update_time_s = fields.ValueOr<double>("update_time_s", 0.0);
+  const int threads = fields.ValueOr<int>("torch_threads", at::get_num_threads());
+  if (threads != at::get_num_threads()) {
+    GRASPOSE_LOG(kWarning) << "resuming " << core::Quote(dir.string()) << " with "
+                           << at::get_num_threads() << " libtorch threads; it ran with " << threads
+                           << ", so the rest of the run may differ from one uninterrupted run";
+  }
   rng->SetState(fields.Required<std::string>("rng"));
   for (const nlohmann::json& evaluation : fields.Required<nlohmann::json>("evaluations")) {
     state.evaluations.push_back(SacEvaluationFromJson(evaluation, source));
@@ -207,7 +224,11 @@ SacTrainingResult TrainSac(const SacTrainingConfig& config, Env& env, Env& eval_
   const fs::path evaluations_path = dir / "evaluations.json";
   RunState state;
   const bool resumed = learn::CheckpointExists(checkpoint_dir);
-  if (resumed) state = LoadRun(checkpoint_dir, agent, &buffer, &rng, env.name());
+  if (resumed) {
+    state = LoadRun(checkpoint_dir, agent, &buffer, &rng, env.name());
+    // An evaluation written after the checkpoint is redone: the file matches the checkpoint.
+    WriteEvaluations(evaluations_path, state.evaluations);
+  }
   learn::MetricsLog metrics = resumed ? learn::MetricsLog::Resume(metrics_path, state.step)
                                       : learn::MetricsLog::Create(metrics_path);
 
@@ -240,8 +261,6 @@ SacTrainingResult TrainSac(const SacTrainingConfig& config, Env& env, Env& eval_
     result.eval_s += Seconds(start);
   };
   int64_t next_checkpoint = (state.step / config.checkpoint_every + 1) * config.checkpoint_every;
-  int64_t run_updates = 0;
-  double update_steps_s = 0.0;
   SacUpdateStats stats;
   while (state.step < config.total_steps) {
     auto env_start = std::chrono::steady_clock::now();
@@ -269,11 +288,10 @@ SacTrainingResult TrainSac(const SacTrainingConfig& config, Env& env, Env& eval_
         for (int g = 0; g < config.gradient_steps; ++g) {
           stats = agent.Update(buffer.Sample(config.sac.batch_size, rng), rng);
           ++state.updates;
-          ++run_updates;
         }
         const double seconds = Seconds(update_start);
         result.update_s += seconds;
-        update_steps_s += seconds;
+        state.update_time_s += seconds;
         GRASPOSE_CHECK_RUNTIME(std::isfinite(stats.critic_loss) && std::isfinite(stats.actor_loss),
                                "SAC diverged at step "
                                    << state.step << " (critic loss " << stats.critic_loss
@@ -323,7 +341,7 @@ SacTrainingResult TrainSac(const SacTrainingConfig& config, Env& env, Env& eval_
       resumed && result.first_step == state.step ? state.train_time_s : train_time();
   const int64_t run_steps = state.step - result.first_step;
   result.steps_per_s = result.run_s > 0.0 ? run_steps / result.run_s : 0.0;
-  result.updates_per_s = update_steps_s > 0.0 ? run_updates / update_steps_s : 0.0;
+  result.updates_per_s = state.update_time_s > 0.0 ? state.updates / state.update_time_s : 0.0;
   result.evaluations = state.evaluations;
   return result;
 }

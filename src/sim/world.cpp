@@ -574,24 +574,28 @@ void World::SetGeomSize(const std::string& geom_name, const Eigen::Vector3d& siz
                                            << core::Quote(geom_name)
                                            << " must be finite and positive");
   mjModel* m = state_->model;
-  for (int i = 0; i < 3; ++i) m->geom_size[3 * id + i] = size[i];
+  // The bounding radius MuJoCo 2.2's broadphase and narrowphase filter use (geom_rbound; 2.2
+  // has no geom_aabb), as its compiler computes it.
+  double rbound = 0.0;
   switch (m->geom_type[id]) {
     case mjGEOM_BOX:
-      m->geom_rbound[id] = size.norm();
+      rbound = size.norm();
       break;
     case mjGEOM_SPHERE:
-      m->geom_rbound[id] = size[0];
+      rbound = size[0];
       break;
     case mjGEOM_CAPSULE:
-      m->geom_rbound[id] = size[0] + size[1];
+      rbound = size[0] + size[1];
       break;
     case mjGEOM_CYLINDER:
-      m->geom_rbound[id] = std::hypot(size[0], size[1]);
+      rbound = std::hypot(size[0], size[1]);
       break;
     default:
       GRASPOSE_THROW_ARG("SetGeomSize: geom " << core::Quote(geom_name)
                                               << " is not a box, sphere, capsule or cylinder");
   }
+  for (int i = 0; i < 3; ++i) m->geom_size[3 * id + i] = size[i];
+  m->geom_rbound[id] = rbound;
 }
 
 void World::SetGeomRgba(const std::string& geom_name, const Eigen::Vector4d& rgba) {

@@ -1,2 +1,4 @@
 # One test executable per room (mirrors src/nbv/<room>/).
 graspose_test(NAME nbv_world_test SOURCES world/arm_world_test.cpp DEPS graspose::nbv_world)
+graspose_test(NAME nbv_reward_test SOURCES reward/reward_test.cpp DEPS graspose::nbv_reward)
+graspose_test(NAME nbv_policy_test SOURCES policy/baselines_test.cpp DEPS graspose::nbv_policy)

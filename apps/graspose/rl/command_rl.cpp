@@ -3,6 +3,7 @@
 // parallel, one libtorch thread each) and writes the evaluation curves beside SB3's benchmark.
 #include <ATen/Parallel.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <exception>
@@ -168,6 +169,40 @@ CommandResult RunPendulum(const PendulumOptions& settings, const GlobalOptions& 
   plot.x_label = "environment steps";
   if (!curve.empty()) learn::WriteTrainingCurvePng(curve, curve_png, keys, plot);
 
+  // Each seed's training curves: returns, and the critic loss with the temperature (log axis).
+  for (int i = 0; i < seeds; ++i) {
+    const fs::path dir = fs::path(settings.out) / ("seed_" + std::to_string(settings.seeds[i]));
+    const std::vector<learn::MetricsEntry> log = learn::ReadMetricsLog(dir / "metrics.jsonl");
+    learn::TrainingCurveOptions returns_plot;
+    returns_plot.title =
+        "SAC on Pendulum-v1, seed " + std::to_string(settings.seeds[i]) + ": returns";
+    returns_plot.x_label = "environment steps";
+    // Only the keys the log has: a run stopped before its first evaluation or update has none.
+    const auto present = [&](std::vector<std::string> keys) {
+      keys.erase(std::remove_if(keys.begin(), keys.end(),
+                                [&](const std::string& key) {
+                                  return std::none_of(log.begin(), log.end(),
+                                                      [&](const learn::MetricsEntry& entry) {
+                                                        return entry.values.count(key) > 0;
+                                                      });
+                                }),
+                 keys.end());
+      return keys;
+    };
+    const std::vector<std::string> returns = present({"episode_return", "eval_return_mean"});
+    if (!returns.empty()) {
+      learn::WriteTrainingCurvePng(log, dir / "returns.png", returns, returns_plot);
+    }
+    const std::vector<std::string> losses = present({"critic_loss", "temperature"});
+    if (!losses.empty()) {
+      learn::TrainingCurveOptions losses_plot = returns_plot;
+      losses_plot.title = "SAC on Pendulum-v1, seed " + std::to_string(settings.seeds[i]) +
+                          ": critic loss and temperature";
+      losses_plot.log_scale = true;
+      learn::WriteTrainingCurvePng(log, dir / "losses.png", losses, losses_plot);
+    }
+  }
+
   CommandResult result;
   nlohmann::json runs = nlohmann::json::array();
   std::ostringstream text;
@@ -191,7 +226,9 @@ CommandResult RunPendulum(const PendulumOptions& settings, const GlobalOptions& 
     finals.push_back(final_return);
     all_reach = all_reach && final_return >= -200.0;
     text << "   " << core::Fixed(final_return, 1) << "   " << core::Fixed(run.updates_per_s, 0)
-         << "   " << core::FormatDuration(run.train_time_s) << "\n";
+         << "   " << core::FormatDuration(run.train_time_s)
+         << (run.stop_reason == "completed" ? "" : "   (" + run.stop_reason + ": rerun to resume)")
+         << "\n";
   }
   text << "  mean final return " << core::Fixed(core::Mean(finals), 1)
        << " (target >= -200 on every seed: " << (all_reach ? "met" : "missed") << ")\n"
@@ -228,7 +265,8 @@ Command RegisterRlCommand(CLI::App& parent, GlobalOptions& options) {
       "  graspose rl pendulum --seeds 1,2,3 --steps 20000 --out out/rl/pendulum --json\n"
       "  graspose rl pendulum --policy out/rl/pendulum/seed_1\n"
       "Output: seed_N/ (a run folder: sac_config.json, checkpoint/, metrics.jsonl,\n"
-      "evaluations.json; rerun to resume), pendulum_eval.png, pendulum_report.json.\n"
+      "evaluations.json, returns.png, losses.png; rerun to resume), pendulum_eval.png,\n"
+      "pendulum_report.json.\n"
       "The target: a mean evaluation return >= -200 at 20k steps on every seed\n"
       "(rl-baselines3-zoo's SAC: -157 +- 89).");
   pendulum->add_option("--out", settings->out, "Output folder")->capture_default_str();

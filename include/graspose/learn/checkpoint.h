@@ -19,9 +19,9 @@
 //   4. remove "<dir>.prev".
 // At every instant either <dir> or <dir>.prev is a complete model folder; after a crash
 // between steps 2 and 3 LoadCheckpoint() names <dir>.prev in its error, and the next
-// SaveCheckpoint() replaces it. An existing <dir> that holds anything other than the three
-// files above is never replaced (it is not a model folder and renaming it away would lose
-// data).
+// SaveCheckpoint() replaces it. An existing <dir> that holds anything other than the files
+// above (the three, named optimizers, the extra files its manifest lists) is never replaced
+// (it is not a model folder and renaming it away would lose data).
 //
 // This header is free of torch includes (the module and optimizer are forward-declared), so
 // code that only reads manifests does not compile against libtorch.

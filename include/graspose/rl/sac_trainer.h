@@ -60,8 +60,8 @@ struct SacTrainingResult {
   /// Seconds of this run, and of all runs (carried in the checkpoint).
   double run_s = 0.0;
   double train_time_s = 0.0;
-  /// Of this run: environment steps per second and updates per second (of the steps that
-  /// updated), and the seconds spent in the environment, in updates and in evaluations.
+  /// Environment steps per second of this run; gradient updates per second of update time,
+  /// over all runs; this run's seconds in the environment, in updates and in evaluations.
   double steps_per_s = 0.0;
   double updates_per_s = 0.0;
   double env_s = 0.0;

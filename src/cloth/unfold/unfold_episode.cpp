@@ -148,7 +148,7 @@ class Episode {
         case UnfoldAction::kFollowEdge: {
           const bool held = plan.action == UnfoldAction::kGrasp
                                 ? GraspAt(look, plan.grasp_pixel, plan.side, &step.note)
-                                : FollowEdge(look, plan, &step.note);
+                                : FollowEdge(look, plan, &step.note, &step.slide_path);
           if (!held) {
             ParkFree();
             // A point the arm cannot reach: turn the cloth so the corner comes elsewhere.
@@ -340,7 +340,8 @@ class Episode {
 
   // Pinches the hem at the trace's start and slides along it towards the trace's end until the
   // hem turns.
-  bool FollowEdge(const Look& look, const PlannedAction& plan, std::string* note) {
+  bool FollowEdge(const Look& look, const PlannedAction& plan, std::string* note,
+                  std::vector<int>* slide_path) {
     if (plan.hem_path.size() < 2) {
       ++result_.events.missed_hems;
       *note = "no hem to follow";
@@ -382,7 +383,8 @@ class Episode {
     const int direction =
         (particles.col(at(best + 1)) - *b).norm() <= (particles.col(at(best - 1)) - *b).norm() ? 1
                                                                                                : -1;
-    const std::optional<int> end = SlideAlongHem(loop, best, direction, plan.side, -1, note);
+    const std::optional<int> end =
+        SlideAlongHem(loop, best, direction, plan.side, -1, note, slide_path);
     if (!end) return false;
     const int k = *end;
     const std::optional<int> holder = world_.Held(Gripper::kHolder);
@@ -403,8 +405,10 @@ class Episode {
   // pinch on a corner slides off it to the next), or `max_steps` particles (-1:
   // max_slide_sides of the cloth's longer side); returns the
   // loop index where it stopped, or nullopt (with `note`) when the pull leaves the arm's reach.
+  // `path` (unless null) receives the particles pinched, the first one included.
   std::optional<int> SlideAlongHem(const std::vector<int>& loop, int k, int direction, Side side,
-                                   int max_steps, std::string* note) {
+                                   int max_steps, std::string* note,
+                                   std::vector<int>* path = nullptr) {
     const int n = static_cast<int>(loop.size());
     const auto at = [&](int i) { return loop[static_cast<size_t>(((i % n) + n) % n)]; };
     const ClothSpec& cloth = config_.world.cloth;
@@ -416,9 +420,11 @@ class Episode {
     const std::array<int, 4> corners = world_.CornerIndices();
     const double outward = side == Side::kLeft ? -1.0 : 1.0;
     const Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+    if (path != nullptr) path->push_back(at(k));
     for (int s = 0; s < max_slide; ++s) {
       if (s > 0 && std::find(corners.begin(), corners.end(), at(k)) != corners.end()) break;
       k += direction;
+      if (path != nullptr) path->push_back(at(k));
       const Eigen::Matrix3Xd now = world_.ParticlePositions();
       world_.Grasp(Gripper::kFree, at(k));
       const Eigen::Vector3d pulled =
@@ -836,7 +842,8 @@ json ToJson(const UnfoldEpisode& episode) {
                      {"side", SideName(step.side)},
                      {"corners", types},
                      {"free_particle", step.free_particle},
-                     {"note", step.note}});
+                     {"note", step.note},
+                     {"slide_path", step.slide_path}});
   }
   return {{"seed", episode.seed},
           {"perception", UnfoldPerceptionName(episode.perception)},

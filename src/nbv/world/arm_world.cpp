@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <utility>
 
 #include "graspose/core/error.h"
 #include "graspose/core/math.h"
@@ -45,7 +46,7 @@ void ArmGeom(sim::MjcfElement& body, const std::string& name, const std::string&
   sim::MjcfElement& geom = body.Add("geom");
   geom.Set("name", name).Set("type", type).Set("size", size);
   geom.Set(fromto ? "fromto" : "pos", fromto_or_pos);
-  geom.Set("rgba", rgba).Set("contype", 2).Set("conaffinity", 1).Set("margin", 0.01);
+  geom.Set("rgba", rgba).Set("contype", 2).Set("conaffinity", 1);
 }
 
 sim::MjcfElement& ArmBody(sim::MjcfElement& parent, const std::string& name, const std::string& pos,
@@ -92,8 +93,16 @@ std::string BuildXml(const ArmWorldConfig& config) {
   const double pi = core::kPi;
   sim::MjcfElement& base = world.Add("body");
   base.Set("name", "base_link").Set("pos", Eigen::Vector3d(0.0, config.base_y_m, kTableTopZ));
-  ArmGeom(base, "pedestal", "cylinder", sim::MjcfNumbers({kPedestalRadius, kTableTopZ / 2}),
-          sim::MjcfNumbers({0, 0, -kTableTopZ / 2}), false, "0.3 0.3 0.32 1");
+  // The pedestal collides like the studio (1, 1): the links above the shoulder cannot pass
+  // through it (the shoulder, its child, is filtered by MuJoCo as parent and child).
+  base.Add("geom")
+      .Set("name", "pedestal")
+      .Set("type", "cylinder")
+      .Set("size", {kPedestalRadius, kTableTopZ / 2})
+      .Set("pos", {0.0, 0.0, -kTableTopZ / 2})
+      .Set("rgba", "0.3 0.3 0.32 1")
+      .Set("contype", 1)
+      .Set("conaffinity", 1);
   sim::MjcfElement& shoulder =
       ArmBody(base, "shoulder_link", "0 0 0.089", "shoulder_pan", "0 0 1", 2 * pi);
   ArmGeom(shoulder, "shoulder_geom", "cylinder", "0.06 0.06", "0 0 0", false);
@@ -118,8 +127,7 @@ std::string BuildXml(const ArmWorldConfig& config) {
       .Set("quat", {std::sqrt(0.5), std::sqrt(0.5), 0.0, 0.0})
       .Set("rgba", "0.62 0.66 0.72 1")
       .Set("contype", 2)
-      .Set("conaffinity", 1)
-      .Set("margin", 0.01);
+      .Set("conaffinity", 1);
   ArmGeom(wrist_3, "camera_housing", "box", "0.03 0.01 0.02", "0 0.09 0", false, "0.1 0.1 0.1 1");
   // MuJoCo's camera looks along its -z: xyaxes (1 0 0), (0 0 1) make it look along +y.
   wrist_3.Add("camera")
@@ -139,15 +147,17 @@ std::string BuildXml(const ArmWorldConfig& config) {
       .Set("size", {h, h, h})
       .Set("rgba", "0.12 0.25 0.85 1")
       .Set("contype", 0)
-      .Set("conaffinity", 2);
+      .Set("conaffinity", 2)
+      .Set("margin", config.object_margin_m);
   target.Add("geom")
       .Set("name", "target_red_face")
       .Set("type", "box")
-      .Set("size", {0.0008, 0.97 * h, 0.97 * h})
-      .Set("pos", {h + 0.0008, 0.0, 0.0})
+      .Set("size", {kRedSlabThickness / 2, 0.97 * h, 0.97 * h})
+      .Set("pos", {h + kRedSlabThickness / 2, 0.0, 0.0})
       .Set("rgba", "0.9 0.1 0.08 1")
       .Set("contype", 0)
-      .Set("conaffinity", 2);
+      .Set("conaffinity", 2)
+      .Set("margin", config.object_margin_m);
   for (size_t i = 0; i < kOccluderBodies.size(); ++i) {
     sim::MjcfElement& occluder = world.Add("body");
     occluder.Set("name", kOccluderBodies[i]).SetBool("mocap", true).Set("pos", kParked);
@@ -157,7 +167,8 @@ std::string BuildXml(const ArmWorldConfig& config) {
         .Set("size", "0.05 0.05 0.05")
         .Set("rgba", i == 0 ? "0.72 0.62 0.45 1" : "0.5 0.62 0.5 1")
         .Set("contype", 0)
-        .Set("conaffinity", 2);
+        .Set("conaffinity", 2)
+        .Set("margin", config.object_margin_m);
   }
   return scene.ToXml();
 }
@@ -218,6 +229,8 @@ void ArmWorldConfig::ValidateOrThrow() const {
                          << kTableHalfY << ", home_height_m in (0.1, 1))");
   GRASPOSE_CHECK_ARG(control_period_s > 0.0 && control_period_s <= 10.0,
                      "control_period_s must be in (0, 10] s, got " << control_period_s);
+  GRASPOSE_CHECK_ARG(object_margin_m >= 0.0 && object_margin_m <= 0.2,
+                     "object_margin_m must be in [0, 0.2] m, got " << object_margin_m);
   GRASPOSE_CHECK_ARG(ik_damping >= 1e-4 && ik_damping <= 1.0,
                      "ik_damping must be in [1e-4, 1], got " << ik_damping);
 }
@@ -246,6 +259,7 @@ void Serialize(Archive& a, ArmWorldConfig& c) {
   a.Field("home_height_m", c.home_height_m);
   a.Field("control_period_s", c.control_period_s);
   a.Field("ik_damping", c.ik_damping);
+  a.Field("object_margin_m", c.object_margin_m);
 }
 GRASPOSE_INSTANTIATE_SERIALIZE(ArmWorldConfig);
 
@@ -344,8 +358,9 @@ ArmWorld::ArmWorld(const ArmWorldConfig& config)
     upper_[static_cast<int>(j)] = high;
     arm_dofs_.push_back(world_.JointDof(kArmJoints[j]));
   }
-  for (const char* body : {"base_link", "shoulder_link", "upper_arm_link", "forearm_link",
-                           "wrist_1_link", "wrist_2_link", kToolBody}) {
+  // The moving links (the base and its pedestal are static, like the table).
+  for (const char* body : {"shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link",
+                           "wrist_2_link", kToolBody}) {
     arm_bodies_.push_back(world_.BodyId(body));
   }
   tool_body_ = world_.BodyId(kToolBody);
@@ -444,13 +459,13 @@ std::pair<Vector6d, bool> ArmWorld::SolveIk(const RigidTransform& X_WT_goal, int
   const Vector6d start = joint_positions();
   Vector6d q = start;
   bool reached = false;
-  for (int i = 0; i < iterations && !reached; ++i) {
+  for (int i = 0; i <= iterations; ++i) {
     const RigidTransform X = X_WT();
     Vector6d error;
     error.head<3>() = X_WT_goal.translation() - X.translation();
     error.tail<3>() = geometry::LogSO3(X_WT_goal.rotation() * X.rotation().transpose());
     reached = error.head<3>().norm() < 1e-3 && error.tail<3>().norm() < core::Radians(0.1);
-    if (reached) break;
+    if (reached || i == iterations) break;  // the last iterate is checked, not stepped
     // Steps of at most 5 cm / 0.2 rad keep the linearisation honest.
     const double scale =
         std::max({1.0, error.head<3>().norm() / 0.05, error.tail<3>().norm() / 0.2});
@@ -463,12 +478,14 @@ std::pair<Vector6d, bool> ArmWorld::SolveIk(const RigidTransform& X_WT_goal, int
 
 std::vector<sim::Contact> ArmWorld::ArmContacts() const {
   std::vector<sim::Contact> contacts;
-  for (const sim::Contact& contact : world_.Contacts()) {
+  for (sim::Contact contact : world_.Contacts()) {
     const int body1 = world_.GeomBodyId(contact.geom1);
     const int body2 = world_.GeomBodyId(contact.geom2);
     const bool arm1 = std::find(arm_bodies_.begin(), arm_bodies_.end(), body1) != arm_bodies_.end();
     const bool arm2 = std::find(arm_bodies_.begin(), arm_bodies_.end(), body2) != arm_bodies_.end();
-    if (arm1 != arm2) contacts.push_back(contact);
+    if (arm1 == arm2) continue;
+    if (!arm1) std::swap(contact.geom1, contact.geom2);  // the arm's geom first
+    contacts.push_back(contact);
   }
   return contacts;
 }

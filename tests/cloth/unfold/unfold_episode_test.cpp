@@ -3,7 +3,10 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <nlohmann/json.hpp>
+#include <vector>
 
 #include "graspose/cloth/unfold/unfold_episode.h"
 #include "support/common/error_messages.h"
@@ -119,6 +122,54 @@ TEST(UnfoldEpisodeTest, AnEpisodeIsDeterministicForASeed) {
   second.erase("wall_s");
   EXPECT_EQ(first, second);
   EXPECT_GE(first.at("steps").size(), 1u);
+}
+
+// Follow-Edge in the world: the pinch walks the border loop one neighbour at a time in one
+// direction, from the hem particle it took to a corner (or to the arm's reach).
+TEST(UnfoldEpisodeTest, FollowEdgeSlidesAlongTheHemToACorner) {
+  UnfoldConfig config;
+  config.max_actions = 1;
+  config.keep_frames = false;
+  const ClothWorld world(config.world);
+  const std::vector<int> loop = world.BorderLoop();
+  const std::array<int, 4> corners = world.CornerIndices();
+  const int n = static_cast<int>(loop.size());
+  const auto position = [&](int particle) {
+    return static_cast<int>(std::find(loop.begin(), loop.end(), particle) - loop.begin());
+  };
+  // Seeds whose first action is a Follow-Edge with the exact labels (seed 19 and 23 in the
+  // 100-episode run of BENCHMARKS); the test fails if none of them is.
+  int followed = 0;
+  for (const uint64_t seed : {19, 23, 1, 11, 12}) {
+    if (followed > 0) break;  // one checked Follow-Edge is enough (an episode costs ~20 s)
+    const UnfoldEpisode episode =
+        RunUnfoldEpisode(config, UnfoldPerception::kExactLabels, nullptr, seed);
+    for (const UnfoldStep& step : episode.steps) {
+      if (step.action != UnfoldAction::kFollowEdge || step.slide_path.size() < 2) continue;
+      ++followed;
+      const int direction =
+          (position(step.slide_path[1]) - position(step.slide_path[0]) + n) % n == 1 ? 1 : -1;
+      for (size_t i = 0; i + 1 < step.slide_path.size(); ++i) {
+        const int from = position(step.slide_path[i]);
+        const int to = position(step.slide_path[i + 1]);
+        ASSERT_LT(from, n);
+        ASSERT_LT(to, n);
+        EXPECT_EQ((to - from + n) % n, direction == 1 ? 1 : n - 1)
+            << "seed " << seed << ": particles " << step.slide_path[i] << " -> "
+            << step.slide_path[i + 1] << " are not neighbours on the hem";
+      }
+      // It stops at the first corner after the start (or earlier only when out of reach).
+      const auto is_corner = [&](int particle) {
+        return std::find(corners.begin(), corners.end(), particle) != corners.end();
+      };
+      for (size_t i = 1; i + 1 < step.slide_path.size(); ++i) {
+        EXPECT_FALSE(is_corner(step.slide_path[i])) << "seed " << seed << " passed a corner";
+      }
+      if (step.note != "unreachable") EXPECT_TRUE(is_corner(step.slide_path.back())) << step.note;
+      EXPECT_EQ(step.free_particle, step.slide_path.back());
+    }
+  }
+  EXPECT_GE(followed, 1) << "no Follow-Edge in the first action of seeds 19, 23, 1, 11, 12";
 }
 
 TEST(UnfoldEpisodeTest, BadConfigsNameTheValue) {

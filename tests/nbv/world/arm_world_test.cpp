@@ -178,10 +178,40 @@ TEST(ArmWorld, TheArmStopsAtTheTableInsteadOfGoingThrough) {
   EXPECT_TRUE(collided);
   // The camera never went below the table top.
   EXPECT_GT(world.X_WT().translation().z(), kTableTopZ);
+  const Vector6d before = world.joint_positions();
   const ArmStep again = world.Step(down);
   EXPECT_TRUE(again.collided);
-  EXPECT_FALSE(again.contacts.empty());
+  ASSERT_FALSE(again.contacts.empty());
+  EXPECT_THAT(again.contacts, ::testing::Contains(::testing::HasSubstr("table_top")));
+  EXPECT_EQ(world.joint_positions(), before);  // the refused move left the arm where it was
   EXPECT_TRUE(world.joint_velocities().isZero());
+}
+
+// A box set to its size at reset collides at that size (SetGeomSize updates the broadphase's
+// bounding radius), with no margin to hide a stale one.
+TEST(ArmWorld, AnOccluderStopsTheArmAtItsResizedSurface) {
+  ArmWorldConfig config;
+  config.object_margin_m = 0.0;
+  ArmWorld world(config);
+  NbvScenario scenario = SampleScenario(config, 1);
+  PlacedBox box;
+  box.half_extents = Eigen::Vector3d(0.08, 0.08, 0.15);  // larger than the MJCF's 5 cm box
+  const Eigen::Vector3d below = world.X_WT().translation() - Eigen::Vector3d(0, 0, 0.2);
+  box.X_WB = geometry::RigidTransform(
+      Eigen::Matrix3d::Identity(),
+      Eigen::Vector3d(below.x(), below.y(), kTableTopZ + box.half_extents.z()));
+  scenario.occluders = {box};
+  world.Reset(scenario);
+  Vector6d down = Vector6d::Zero();
+  down[2] = -1.0;
+  ArmStep step;
+  int steps = 0;
+  for (; steps < 40 && !step.collided; ++steps) step = world.Step(down);
+  ASSERT_TRUE(step.collided);
+  EXPECT_THAT(step.contacts, ::testing::Contains(::testing::HasSubstr("occluder_0_box")));
+  // It stopped on the box's top (0.30 m above the table), not on the 10 cm box of the MJCF.
+  EXPECT_GT(world.X_WT().translation().z(), kTableTopZ + 2 * box.half_extents.z());
+  EXPECT_LT(world.X_WT().translation().z(), kTableTopZ + 2 * box.half_extents.z() + 0.12);
 }
 
 TEST(ArmWorld, AnEpisodeIsDeterministicForASeed) {

@@ -178,6 +178,9 @@ struct UnfoldStep {
   /// The particle the free gripper holds after the action (-1 when none), and a short note.
   int free_particle = -1;
   std::string note;
+  /// Follow-Edge: the border particles the pinch passed, in order (the first pinched, the last
+  /// where it stopped); empty for other actions.
+  std::vector<int> slide_path;
 };
 
 struct UnfoldEpisode {

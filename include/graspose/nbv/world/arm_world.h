@@ -10,12 +10,14 @@
 // offsets and joint limits, +-2 pi but the elbow +-pi) is kinematic: a step sets the joints
 // to their targets and MuJoCo's collision detection checks the new configuration; a move
 // that would make an arm geom penetrate the table, the cube, an occluder or the pedestal is
-// refused and the arm stays (the step reports the collision). No gravity acts, nothing else
+// refused and the arm stays (the step reports the collision). Its own links do not collide
+// with each other. No gravity acts, nothing else
 // moves: the cube and the occluders are fixed (mocap) bodies placed at each reset.
 //
 // An action is a vector in [-1, 1]^6: the tool's translation (world frame, times
 // max_translation_m) and rotation (axis * angle in the world frame about the tool's origin,
-// times max_rotation_rad) for this step. Damped-least-squares differential IK maps it to joint
+// times max_rotation_rad) for this step. The bounds are per axis: a step may move up to
+// sqrt(3) times them along a diagonal. Damped-least-squares differential IK maps it to joint
 // targets, q' = clamp(q + J^T (J J^T + lambda^2 I)^-1 [dp; dtheta], limits), with J the
 // tool point's 6 x 6 Jacobian. A full step of 2.3 cm and 0.08 rad lands within 1.5 mm of the
 // commanded motion (linearisation and damping, measured in the tests); a closed loop
@@ -82,6 +84,9 @@ struct ArmWorldConfig {
   double control_period_s = 0.1;
   /// IK damping lambda (m or rad), in [1e-4, 1]. Default 0.01.
   double ik_damping = 0.01;
+  /// MuJoCo's contact margin of the cube and the occluders (m), in [0, 0.2]: an arm geom this
+  /// near one of them is reported (the reward's closeness term). Default 0.05.
+  double object_margin_m = 0.05;
 
   /// Throws std::invalid_argument naming the field and its value when one is out of range.
   void ValidateOrThrow() const;
@@ -99,6 +104,9 @@ inline constexpr double kTableHalfY = 0.4;
 /// The arm's joints, base to tool.
 inline constexpr std::array<const char*, 6> kArmJoints = {
     "shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3"};
+
+/// The red face's slab: its thickness outside the cube's +x face (m).
+inline constexpr double kRedSlabThickness = 0.0016;
 
 /// A box on the table: its pose (centre, axes) and half extents (m).
 struct PlacedBox {
@@ -136,8 +144,8 @@ struct ArmStep {
   bool collided = false;
   /// Joint targets were clamped to a limit.
   bool at_limit = false;
-  /// The geoms the arm touched or came within their margin of in the accepted configuration
-  /// (or the refused one, when collided): names.
+  /// The geoms the arm touched, or came within object_margin_m of (the cube, an occluder), in
+  /// the accepted configuration (or the refused one, when collided): "arm_geom/other_geom".
   std::vector<std::string> contacts;
   /// Seconds of this step in IK and in MuJoCo (setting the joints, collision detection).
   double ik_s = 0.0;
@@ -199,14 +207,17 @@ class ArmWorld {
   /// The MuJoCo world (rendering, geom ids, contacts).
   sim::World& world() { return world_; }
   const sim::World& world() const { return world_; }
-  /// The bodies of the arm (ids), of the cube and of the occluders.
+  /// The moving bodies of the arm (ids; not the static base), of the cube and of the occluders.
   const std::vector<int>& arm_body_ids() const { return arm_bodies_; }
   int target_body_id() const { return target_body_; }
   const std::vector<int>& occluder_body_ids() const { return occluder_bodies_; }
 
- private:
-  // The configuration's contacts between the arm and the rest; `penetrating` those below 0.
+  /// The current configuration's contacts between an arm geom (geom1) and anything else
+  /// (geom2): penetrations (distance < 0), touches and, for the cube and the occluders, any
+  /// within object_margin_m. Valid after Reset, Step and SetJoints.
   std::vector<sim::Contact> ArmContacts() const;
+
+ private:
   Eigen::Matrix<double, 6, 1> DlsStep(const Eigen::Matrix<double, 6, 1>& twist) const;
   void ApplyJoints(const Eigen::Matrix<double, 6, 1>& q);
 
