@@ -15,6 +15,6 @@ target_link_libraries(graspose PRIVATE graspose::core graspose::io graspose::sim
                                        graspose::rigid_augment graspose::rigid_sim
                                        graspose::rigid_eval graspose::rigid_ape
                                        graspose::cloth_dataset graspose::cloth_train
-                                       graspose::cloth_unfold graspose::rl graspose::nbv_world
+                                       graspose::cloth_unfold graspose::rl graspose::nbv_world graspose::nbv_estimator
                                        CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_options(graspose PRIVATE ${GRASPOSE_WARNINGS})

@@ -375,5 +375,30 @@ TEST(Cli, NbvWorldDrivesTheScriptedPathAndNamesBadInput) {
   }
 }
 
+TEST(Cli, NbvEstimatorRendersTrainsAndResumes) {
+  testing::TempDir dir;
+  io::WriteFileAtomically(dir / "tiny.json", R"({"views": {"image_px": 32, "shard_size": 5,
+      "world": {"image_width_px": 64, "image_height_px": 64}},
+      "estimator": {"net": {"base_width": 4}, "batch_size": 4}})");
+  const std::string command = "nbv estimator --views 12 --epochs 2 --quiet --json --config " +
+                              (dir / "tiny.json").string() + " --out " + (dir / "e").string();
+  const RunResult run = RunCli(command);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const nlohmann::json result = nlohmann::json::parse(run.out);
+  EXPECT_EQ(result.at("views").at("views"), 12);
+  EXPECT_EQ(result.at("estimator").at("epochs").size(), 2u);
+  const RunResult again = RunCli(command);
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_EQ(nlohmann::json::parse(again.out).at("views").at("views_this_run"), 0);
+  EXPECT_EQ(nlohmann::json::parse(again.out).at("estimator").at("steps"),
+            result.at("estimator").at("steps"));
+  io::WriteFileAtomically(dir / "bad.json", R"({"estimator": {"epochs": 0}})");
+  const RunResult bad = RunCli("nbv estimator --config " + (dir / "bad.json").string() + " --out " +
+                               (dir / "b").string());
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_THAT(bad.err, HasSubstr("epochs must be in [1, 1000], got 0"));
+  EXPECT_EQ(std::count(bad.err.begin(), bad.err.end(), '\n'), 1) << bad.err;
+}
+
 }  // namespace
 }  // namespace graspose

@@ -2,3 +2,5 @@
 graspose_test(NAME nbv_world_test SOURCES world/arm_world_test.cpp DEPS graspose::nbv_world)
 graspose_test(NAME nbv_reward_test SOURCES reward/reward_test.cpp DEPS graspose::nbv_reward)
 graspose_test(NAME nbv_policy_test SOURCES policy/baselines_test.cpp DEPS graspose::nbv_policy)
+graspose_test(NAME nbv_estimator_test SOURCES estimator/cube_estimator_test.cpp
+              DEPS graspose::nbv_estimator)

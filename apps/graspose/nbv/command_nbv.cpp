@@ -2,6 +2,8 @@
 // arm world for a seed, drives the wrist camera along a scripted path (up, over the cube, then
 // round it at 45 deg elevation) and writes a filmstrip of the wrist camera beside a scene view,
 // with the time a step spends in IK, MuJoCo and rendering.
+#include <ATen/Parallel.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -14,12 +16,15 @@
 #include "graspose/core/error.h"
 #include "graspose/core/format.h"
 #include "graspose/core/math.h"
+#include "graspose/core/process.h"
 #include "graspose/geometry/rotation.h"
 #include "graspose/io/atomic_file.h"
 #include "graspose/io/config_archive.h"
 #include "graspose/io/filmstrip.h"
 #include "graspose/io/image_io.h"
 #include "graspose/io/json_config.h"
+#include "graspose/nbv/estimator/cube_estimator.h"
+#include "graspose/nbv/estimator/cube_views.h"
 #include "graspose/nbv/world/arm_world.h"
 
 namespace graspose::app {
@@ -204,6 +209,69 @@ CommandResult RunWorld(const WorldOptions& settings, const GlobalOptions& option
   return result;
 }
 
+struct EstimatorOptions {
+  std::string out = "out/nbv/estimator";
+  std::string config;
+  int views = 0;
+  int epochs = 0;
+};
+
+// `nbv estimator`: render the cube's views, then train the rotation network on them.
+CommandResult RunEstimator(const EstimatorOptions& settings, const GlobalOptions& options) {
+  nbv::CubeViewsConfig views;
+  nbv::CubeEstimatorConfig estimator;
+  if (!settings.config.empty()) {
+    const nlohmann::json file = io::ReadJsonFile(settings.config);
+    for (const auto& item : file.items()) {
+      GRASPOSE_CHECK_ARG(item.key() == "views" || item.key() == "estimator",
+                         settings.config << ": unknown field " << core::Quote(item.key())
+                                         << " (expected views, estimator)");
+    }
+    if (file.contains("views")) {
+      views = io::ReadConfig<nbv::CubeViewsConfig>(file.at("views"), settings.config + ", views");
+    }
+    if (file.contains("estimator")) {
+      estimator = io::ReadConfig<nbv::CubeEstimatorConfig>(file.at("estimator"),
+                                                           settings.config + ", estimator");
+    }
+  }
+  if (settings.views > 0) views.views = settings.views;
+  if (settings.epochs > 0) estimator.epochs = settings.epochs;
+  estimator.image_px = views.image_px;
+  views.ValidateOrThrow();
+  estimator.ValidateOrThrow();
+  at::set_num_threads(options.threads > 0 ? options.threads : core::HardwareThreads());
+  core::ProgressOptions progress;
+  progress.quiet = options.quiet;
+  const fs::path out(settings.out);
+  const nbv::CubeViewsSummary made = nbv::GenerateCubeViews(views, out / "views", progress);
+  CommandResult result;
+  if (made.interrupted) {
+    result.data = {{"views", nbv::ToJson(made)}};
+    result.text = "interrupted while rendering the views: rerun the same command to continue\n";
+    return result;
+  }
+  const nbv::CubeEstimatorSummary trained =
+      nbv::TrainCubeEstimator(estimator, out / "views", out / "estimator", progress);
+  result.data = {{"views", nbv::ToJson(made)}, {"estimator", nbv::ToJson(trained)}};
+  std::ostringstream text;
+  text << "nbv estimator: " << made.views << " views (" << made.views_this_run
+       << " rendered this run, " << made.unreachable << " viewpoints out of reach, "
+       << made.colliding << " through an object, " << made.cube_hidden << " show no cube)\n"
+       << "  trained " << trained.steps << " steps on " << trained.train_views << " views in "
+       << core::FormatDuration(trained.seconds) << " (" << trained.stop_reason << ")\n"
+       << "  held-out rotation error by epoch (deg; views showing the red face):";
+  for (const nbv::CubeEstimatorEpoch& epoch : trained.epochs) {
+    text << " " << epoch.epoch << ": " << core::Fixed(epoch.val_error_deg, 1) << " ("
+         << core::Fixed(epoch.val_error_red_visible_deg, 1) << ")";
+  }
+  text << "\n  best " << core::Fixed(trained.best_val_error_deg, 1) << " deg; model "
+       << (out / "estimator" / "model").string() << ", every epoch's in "
+       << (out / "estimator" / "epochs").string() << "\n";
+  result.text = text.str();
+  return result;
+}
+
 }  // namespace
 
 Command RegisterNbvCommand(CLI::App& parent, GlobalOptions& options) {
@@ -216,7 +284,8 @@ Command RegisterNbvCommand(CLI::App& parent, GlobalOptions& options) {
   command.app->footer(
       "Example:\n"
       "  graspose nbv world --seed 3 --occluders 2 --out out/nbv/world\n"
-      "Commands: world. Options of every command: --json, --quiet, --threads, --log-level.");
+      "Commands: world, estimator. Options of every command: --json, --quiet, --threads, "
+      "--log-level.");
   auto* settings = new WorldOptions();  // Lives as long as the process.
   CLI::App* world = command.app->add_subcommand(
       "world",
@@ -243,8 +312,31 @@ Command RegisterNbvCommand(CLI::App& parent, GlobalOptions& options) {
       ->capture_default_str();
   AddGlobalFlags(*world, options);
   DescribeThreads(*world, "unused (the world renders on one thread)");
+
+  auto* estimator_settings = new EstimatorOptions();  // Lives as long as the process.
+  CLI::App* estimator = command.app->add_subcommand(
+      "estimator",
+      "Render views of the cube round random scenarios and train the pose estimator on them "
+      "(a ResNet with the SVD rotation layer, the geodesic loss over the cube's symmetry); "
+      "every epoch's model is kept");
+  estimator->footer(
+      "Example:\n"
+      "  graspose nbv estimator --views 4000 --epochs 25 --out out/nbv/estimator\n"
+      "Output: views/ (cube_views.json, shard_NNNN.bin), estimator/ (model/, epochs/epoch_K/,\n"
+      "checkpoint/, metrics.jsonl, curve.png). Rerun to resume. --config JSON:\n"
+      "{\"views\": CubeViewsConfig fields, \"estimator\": CubeEstimatorConfig fields}.");
+  estimator->add_option("--out", estimator_settings->out, "Output folder")->capture_default_str();
+  estimator->add_option("--config", estimator_settings->config, "JSON config")
+      ->check(CLI::ExistingFile);
+  estimator->add_option("--views", estimator_settings->views, "Views to render (default 4000)")
+      ->check(IntRange(2, 1000000));
+  estimator->add_option("--epochs", estimator_settings->epochs, "Training epochs (default 25)")
+      ->check(IntRange(1, 1000));
+  AddGlobalFlags(*estimator, options);
+  DescribeThreads(*estimator, "libtorch threads for training (0: one per core)");
   AddGlobalFlags(*command.app, options);
-  command.run = [settings, world, &options] {
+  command.run = [settings, world, estimator_settings, estimator, &options] {
+    if (estimator->parsed()) return RunEstimator(*estimator_settings, options);
     GRASPOSE_CHECK_INTERNAL(world->parsed(), "nbv: no subcommand ran");
     return RunWorld(*settings, options);
   };

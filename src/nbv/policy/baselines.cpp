@@ -8,6 +8,7 @@
 #include "graspose/core/error.h"
 #include "graspose/core/math.h"
 #include "graspose/geometry/rotation.h"
+#include "graspose/io/config_archive.h"
 #include "graspose/nbv/reward/reward.h"
 
 namespace graspose::nbv {
@@ -33,6 +34,15 @@ void RandomViewRanges::ValidateOrThrow() const {
                      "random view elevations must satisfy 0 < min <= max <= 90 deg, got "
                          << min_elevation_deg << " and " << max_elevation_deg);
 }
+
+template <typename Archive>
+void Serialize(Archive& a, RandomViewRanges& c) {
+  a.Field("min_distance_m", c.min_distance_m);
+  a.Field("max_distance_m", c.max_distance_m);
+  a.Field("min_elevation_deg", c.min_elevation_deg);
+  a.Field("max_elevation_deg", c.max_elevation_deg);
+}
+GRASPOSE_INSTANTIATE_SERIALIZE(RandomViewRanges);
 
 namespace {
 

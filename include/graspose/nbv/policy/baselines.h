@@ -39,6 +39,10 @@ struct RandomViewRanges {
   void ValidateOrThrow() const;
 };
 
+/// Names every field of a RandomViewRanges for the config archives (io/config_archive.h).
+template <typename Archive>
+void Serialize(Archive& archive, RandomViewRanges& ranges);
+
 /// The top-down view: `height_m` (> 0) above the centre, looking straight down.
 geometry::RigidTransform TopDownView(const NbvScenario& scenario, double height_m = 0.35);
 /// A random view (see the file comment) drawn from `rng`.
