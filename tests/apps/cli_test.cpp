@@ -392,6 +392,11 @@ TEST(Cli, NbvEstimatorRendersTrainsAndResumes) {
   EXPECT_EQ(nlohmann::json::parse(again.out).at("views").at("views_this_run"), 0);
   EXPECT_EQ(nlohmann::json::parse(again.out).at("estimator").at("steps"),
             result.at("estimator").at("steps"));
+  // The autoencoder reads 64 px views: the 32 px set is refused by name.
+  const RunResult ae = RunCli("nbv autoencoder --views " + (dir / "e" / "views").string() +
+                              " --out " + (dir / "ae").string());
+  EXPECT_EQ(ae.exit_code, 1);
+  EXPECT_THAT(ae.err, HasSubstr("does not have 64 px images"));
   io::WriteFileAtomically(dir / "bad.json", R"({"estimator": {"epochs": 0}})");
   const RunResult bad = RunCli("nbv estimator --config " + (dir / "bad.json").string() + " --out " +
                                (dir / "b").string());

@@ -25,6 +25,7 @@
 #include "graspose/io/json_config.h"
 #include "graspose/nbv/estimator/cube_estimator.h"
 #include "graspose/nbv/estimator/cube_views.h"
+#include "graspose/nbv/estimator/view_autoencoder.h"
 #include "graspose/nbv/world/arm_world.h"
 
 namespace graspose::app {
@@ -272,6 +273,43 @@ CommandResult RunEstimator(const EstimatorOptions& settings, const GlobalOptions
   return result;
 }
 
+struct AutoencoderOptions {
+  std::string views = "out/nbv/estimator/views";
+  std::string out = "out/nbv/autoencoder";
+  std::string config;
+  int epochs = 0;
+  int latent = 0;
+};
+
+// `nbv autoencoder`: the state's image encoder, trained on a cube view set.
+CommandResult RunAutoencoder(const AutoencoderOptions& settings, const GlobalOptions& options) {
+  nbv::ViewAutoencoderConfig config;
+  if (!settings.config.empty()) {
+    config = nbv::ViewAutoencoderConfigFromJson(io::ReadJsonFile(settings.config), settings.config);
+  }
+  if (settings.epochs > 0) config.epochs = settings.epochs;
+  if (settings.latent > 0) config.latent = settings.latent;
+  config.ValidateOrThrow();
+  at::set_num_threads(options.threads > 0 ? options.threads : core::HardwareThreads());
+  core::ProgressOptions progress;
+  progress.quiet = options.quiet;
+  const nbv::ViewAutoencoderSummary summary =
+      nbv::TrainViewAutoencoder(config, settings.views, settings.out, progress);
+  CommandResult result;
+  result.data = nbv::ToJson(summary);
+  std::ostringstream text;
+  text << "nbv autoencoder: latent " << config.latent << ", " << summary.steps << " steps on "
+       << summary.train_views << " views in " << core::FormatDuration(summary.seconds) << " ("
+       << summary.stop_reason << ")\n"
+       << "  held-out reconstruction RMSE " << core::Fixed(summary.best_val_rmse, 1)
+       << " grey levels (predicting the mean image: " << core::Fixed(summary.mean_image_rmse, 1)
+       << ")\n"
+       << "  reconstructions: " << (fs::path(settings.out) / "reconstructions.png").string()
+       << "\n";
+  result.text = text.str();
+  return result;
+}
+
 }  // namespace
 
 Command RegisterNbvCommand(CLI::App& parent, GlobalOptions& options) {
@@ -284,7 +322,8 @@ Command RegisterNbvCommand(CLI::App& parent, GlobalOptions& options) {
   command.app->footer(
       "Example:\n"
       "  graspose nbv world --seed 3 --occluders 2 --out out/nbv/world\n"
-      "Commands: world, estimator. Options of every command: --json, --quiet, --threads, "
+      "Commands: world, estimator, autoencoder. Options of every command: --json, --quiet, "
+      "--threads, "
       "--log-level.");
   auto* settings = new WorldOptions();  // Lives as long as the process.
   CLI::App* world = command.app->add_subcommand(
@@ -334,9 +373,33 @@ Command RegisterNbvCommand(CLI::App& parent, GlobalOptions& options) {
       ->check(IntRange(1, 1000));
   AddGlobalFlags(*estimator, options);
   DescribeThreads(*estimator, "libtorch threads for training (0: one per core)");
+
+  auto* ae_settings = new AutoencoderOptions();  // Lives as long as the process.
+  CLI::App* autoencoder = command.app->add_subcommand(
+      "autoencoder",
+      "Train the state's image autoencoder (thesis Fig. 5.3) on a cube view set: its latent, "
+      "with the joints, is what the policy observes");
+  autoencoder->footer(
+      "Example:\n"
+      "  graspose nbv autoencoder --views out/nbv/estimator/views --latent 32 \\\n"
+      "      --out out/nbv/autoencoder\n"
+      "Output: model/, checkpoint/, metrics.jsonl, curve.png, reconstructions.png (held-out\n"
+      "views above their reconstructions). Rerun to resume. --config: ViewAutoencoderConfig.");
+  autoencoder->add_option("--views", ae_settings->views, "A cube view set (nbv estimator's views/)")
+      ->capture_default_str();
+  autoencoder->add_option("--out", ae_settings->out, "Output folder")->capture_default_str();
+  autoencoder->add_option("--config", ae_settings->config, "JSON config")->check(CLI::ExistingFile);
+  autoencoder->add_option("--epochs", ae_settings->epochs, "Epochs (default 20)")
+      ->check(IntRange(1, 1000));
+  autoencoder->add_option("--latent", ae_settings->latent, "Latent values (default 32)")
+      ->check(IntRange(2, 1024));
+  AddGlobalFlags(*autoencoder, options);
+  DescribeThreads(*autoencoder, "libtorch threads for training (0: one per core)");
   AddGlobalFlags(*command.app, options);
-  command.run = [settings, world, estimator_settings, estimator, &options] {
+  command.run = [settings, world, estimator_settings, estimator, ae_settings, autoencoder,
+                 &options] {
     if (estimator->parsed()) return RunEstimator(*estimator_settings, options);
+    if (autoencoder->parsed()) return RunAutoencoder(*ae_settings, options);
     GRASPOSE_CHECK_INTERNAL(world->parsed(), "nbv: no subcommand ran");
     return RunWorld(*settings, options);
   };

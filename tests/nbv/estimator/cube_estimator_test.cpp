@@ -14,6 +14,7 @@
 #include "graspose/geometry/rotation.h"
 #include "graspose/io/atomic_file.h"
 #include "graspose/nbv/estimator/cube_views.h"
+#include "graspose/nbv/estimator/view_autoencoder.h"
 #include "support/common/temp_dir.h"
 
 namespace graspose::nbv {
@@ -108,6 +109,51 @@ TEST(CubeEstimator, TrainsKeepsEveryEpochAndLoadsForEstimates) {
   // The epoch folder loads as well; a folder without a model does not.
   EXPECT_NO_THROW(CubePoseEstimator::Load(temp / "estimator" / "epochs" / "epoch_2"));
   EXPECT_THROW(CubePoseEstimator::Load(temp / "views"), std::runtime_error);
+}
+
+TEST(ViewAutoencoder, TrainsWritesReconstructionsAndEncodes) {
+  at::set_num_threads(1);
+  graspose::testing::TempDir temp;
+  core::ProgressOptions quiet;
+  quiet.quiet = true;
+  CubeViewsConfig views = SmallViews();
+  views.image_px = 64;
+  GenerateCubeViews(views, temp / "views", quiet);
+  ViewAutoencoderConfig config;
+  config.latent = 8;
+  config.base_channels = 4;
+  config.epochs = 2;
+  config.batch_size = 4;
+  config.val_fraction = 0.25;
+  const ViewAutoencoderSummary summary =
+      TrainViewAutoencoder(config, temp / "views", temp / "ae", quiet);
+  EXPECT_EQ(summary.steps, 6);
+  EXPECT_GT(summary.best_val_rmse, 0.0);
+  EXPECT_GT(summary.mean_image_rmse, 0.0);
+  EXPECT_TRUE(fs::exists(temp / "ae" / "reconstructions.png"));
+  const std::unique_ptr<ViewEncoder> encoder = ViewEncoder::Load(temp / "ae");
+  EXPECT_EQ(encoder->latent(), 8);
+  const std::vector<CubeView> read = ReadCubeViews(temp / "views");
+  const std::vector<std::vector<float>> latent = encoder->Encode({read[0].image, read[1].image});
+  ASSERT_EQ(latent.size(), 2u);
+  EXPECT_EQ(latent[0].size(), 8u);
+  EXPECT_EQ(latent, encoder->Encode({read[0].image, read[1].image}));
+  EXPECT_NE(latent[0], latent[1]);
+  const std::vector<cv::Mat> images = encoder->Reconstruct({read[0].image});
+  EXPECT_EQ(images.front().cols, 64);
+  // Another network's folder is named.
+  CubeEstimatorConfig estimator;
+  estimator.net.base_width = 4;
+  estimator.epochs = 1;
+  estimator.batch_size = 4;
+  estimator.val_fraction = 0.25;
+  TrainCubeEstimator(estimator, temp / "views", temp / "estimator", quiet);
+  try {
+    ViewEncoder::Load(temp / "estimator");
+    ADD_FAILURE() << "no error";
+  } catch (const std::runtime_error& error) {
+    EXPECT_THAT(error.what(), HasSubstr("not the view autoencoder"));
+  }
 }
 
 }  // namespace

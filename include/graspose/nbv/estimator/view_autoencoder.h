@@ -1,0 +1,94 @@
+// The state's image part (thesis Fig. 5.3): an autoencoder of the wrist camera's view, whose
+// latent vector, with the joints, is what the next-best-view policy observes.
+//
+// Encoder: four stride-2 4x4 convolutions (ReLU; channels base, 2 base, 4 base, 8 base) from
+// the 64 x 64 RGB image to 4 x 4, then a linear layer to `latent` values. Decoder: the mirror
+// (a linear layer, four stride-2 transposed convolutions), linear output. Loss: the mean
+// squared error in the input's normalisation (learn/image_tensor.h: (v / 255 - 0.5) / 0.25);
+// reported as the RMSE in grey levels (0-255). Trained with the shared TrainingLoop on a cube
+// view set (cube_views.h), the last val_fraction of it held out.
+// Folder: checkpoint/, metrics.jsonl, model/ (the best), reconstructions.png (8 held-out views
+// above their reconstructions), autoencoder_config.json (frozen), curve.png.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "graspose/core/progress.h"
+#include "graspose/learn/trainer.h"
+
+namespace graspose::nbv {
+
+/// Model folder name of the autoencoder.
+inline constexpr const char* kViewAutoencoderModel = "nbv_view_autoencoder";
+
+struct ViewAutoencoderConfig {
+  /// Latent values, in [2, 1024]. Default 32.
+  int latent = 32;
+  /// Channels of the first convolution, in [4, 256]. Default 16.
+  int base_channels = 16;
+  /// Input side (px): 64 (four stride-2 layers to 4 x 4).
+  int image_px = 64;
+  /// Epochs and batch, as the estimator's. Defaults 20 and 64.
+  int epochs = 20;
+  int batch_size = 64;
+  learn::LearningRateScheduleConfig schedule;
+  /// Held-out views (the last ones), in (0, 0.5]. Default 0.1.
+  double val_fraction = 0.1;
+  uint64_t seed = 1;
+
+  /// Throws std::invalid_argument naming the field and its value when one is out of range.
+  void ValidateOrThrow() const;
+};
+
+template <typename Archive>
+void Serialize(Archive& archive, ViewAutoencoderConfig& config);
+nlohmann::json ToJson(const ViewAutoencoderConfig& config);
+ViewAutoencoderConfig ViewAutoencoderConfigFromJson(const nlohmann::json& json,
+                                                    const std::string& source);
+
+struct ViewAutoencoderSummary {
+  int64_t steps = 0;
+  std::string stop_reason;
+  double seconds = 0.0;
+  int train_views = 0;
+  int val_views = 0;
+  /// The best held-out reconstruction RMSE (grey levels, 0-255), and that of predicting every
+  /// view as the training views' mean image (the baseline an encoder must beat).
+  double best_val_rmse = 0.0;
+  double mean_image_rmse = 0.0;
+};
+nlohmann::json ToJson(const ViewAutoencoderSummary& summary);
+
+/// Trains on the view set `views_dir` into `out_dir` (resumes). Throws std::invalid_argument
+/// for a bad config or a view set of another size.
+ViewAutoencoderSummary TrainViewAutoencoder(const ViewAutoencoderConfig& config,
+                                            const std::filesystem::path& views_dir,
+                                            const std::filesystem::path& out_dir,
+                                            const core::ProgressOptions& progress);
+
+/// The trained encoder.
+class ViewEncoder {
+ public:
+  /// Loads `folder` (a training folder's model/ when given the training folder). Throws
+  /// std::runtime_error naming the folder when it is missing or holds another network.
+  static std::unique_ptr<ViewEncoder> Load(const std::filesystem::path& folder);
+  ~ViewEncoder();
+  /// The latent vectors of BGR images (any size; resized to image_px).
+  std::vector<std::vector<float>> Encode(const std::vector<cv::Mat>& images_bgr);
+  /// The reconstructions of BGR images (image_px square, BGR).
+  std::vector<cv::Mat> Reconstruct(const std::vector<cv::Mat>& images_bgr);
+  int latent() const;
+
+ private:
+  struct State;
+  explicit ViewEncoder(std::unique_ptr<State> state);
+  std::unique_ptr<State> state_;
+};
+
+}  // namespace graspose::nbv

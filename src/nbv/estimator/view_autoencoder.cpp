@@ -1,0 +1,378 @@
+#include "graspose/nbv/estimator/view_autoencoder.h"
+
+#include <torch/nn/module.h>
+#include <torch/nn/modules/activation.h>
+#include <torch/nn/modules/container/sequential.h>
+#include <torch/nn/modules/conv.h>
+#include <torch/nn/modules/linear.h>
+#include <torch/optim/adam.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <opencv2/imgproc.hpp>
+
+#include "graspose/core/error.h"
+#include "graspose/core/format.h"
+#include "graspose/core/random.h"
+#include "graspose/io/config_archive.h"
+#include "graspose/io/filmstrip.h"
+#include "graspose/io/image_io.h"
+#include "graspose/io/run_folder.h"
+#include "graspose/learn/checkpoint.h"
+#include "graspose/learn/image_tensor.h"
+#include "graspose/learn/metrics_log.h"
+#include "graspose/learn/training_loop.h"
+#include "graspose/nbv/estimator/cube_views.h"
+
+namespace graspose::nbv {
+namespace {
+
+namespace fs = std::filesystem;
+
+// The normalisation of learn::ImagesToTensor: one grey level is 1 / (255 * 0.25) in it.
+constexpr double kGreyLevel = 1.0 / (255.0 * 0.25);
+
+class AutoencoderImpl : public torch::nn::Module {
+ public:
+  explicit AutoencoderImpl(const ViewAutoencoderConfig& config) : base_(config.base_channels) {
+    const int b = config.base_channels;
+    encoder = register_module(
+        "encoder",
+        torch::nn::Sequential(
+            torch::nn::Conv2d(torch::nn::Conv2dOptions(3, b, 4).stride(2).padding(1)),
+            torch::nn::ReLU(),
+            torch::nn::Conv2d(torch::nn::Conv2dOptions(b, 2 * b, 4).stride(2).padding(1)),
+            torch::nn::ReLU(),
+            torch::nn::Conv2d(torch::nn::Conv2dOptions(2 * b, 4 * b, 4).stride(2).padding(1)),
+            torch::nn::ReLU(),
+            torch::nn::Conv2d(torch::nn::Conv2dOptions(4 * b, 8 * b, 4).stride(2).padding(1)),
+            torch::nn::ReLU()));
+    to_latent = register_module("to_latent", torch::nn::Linear(8 * b * 16, config.latent));
+    from_latent = register_module("from_latent", torch::nn::Linear(config.latent, 8 * b * 16));
+    decoder = register_module(
+        "decoder", torch::nn::Sequential(
+                       torch::nn::ReLU(),
+                       torch::nn::ConvTranspose2d(
+                           torch::nn::ConvTranspose2dOptions(8 * b, 4 * b, 4).stride(2).padding(1)),
+                       torch::nn::ReLU(),
+                       torch::nn::ConvTranspose2d(
+                           torch::nn::ConvTranspose2dOptions(4 * b, 2 * b, 4).stride(2).padding(1)),
+                       torch::nn::ReLU(),
+                       torch::nn::ConvTranspose2d(
+                           torch::nn::ConvTranspose2dOptions(2 * b, b, 4).stride(2).padding(1)),
+                       torch::nn::ReLU(),
+                       torch::nn::ConvTranspose2d(
+                           torch::nn::ConvTranspose2dOptions(b, 3, 4).stride(2).padding(1))));
+  }
+  torch::Tensor Encode(const torch::Tensor& images) {
+    return to_latent->forward(encoder->forward(images).flatten(1));
+  }
+  torch::Tensor Decode(const torch::Tensor& latent) {
+    return decoder->forward(from_latent->forward(latent).view({-1, 8 * base_, 4, 4}));
+  }
+  torch::Tensor forward(const torch::Tensor& images) { return Decode(Encode(images)); }
+
+  torch::nn::Sequential encoder{nullptr}, decoder{nullptr};
+  torch::nn::Linear to_latent{nullptr}, from_latent{nullptr};
+
+ private:
+  int base_;
+};
+TORCH_MODULE(Autoencoder);
+
+torch::Tensor Images(const std::vector<CubeView>& views, const std::vector<int64_t>& indices) {
+  std::vector<cv::Mat> images;
+  for (const int64_t i : indices) images.push_back(views[static_cast<size_t>(i)].image);
+  return learn::ImagesToTensor(images, torch::kCPU);
+}
+
+// Normalised [B, 3, H, W] RGB back to BGR CV_8UC3 images.
+std::vector<cv::Mat> ToImages(const torch::Tensor& normalised) {
+  const torch::Tensor bytes =
+      ((normalised * 0.25 + 0.5) * 255.0).clamp(0, 255).round().to(torch::kUInt8);
+  const torch::Tensor hwc = bytes.flip({1}).permute({0, 2, 3, 1}).contiguous();
+  std::vector<cv::Mat> images;
+  for (int64_t i = 0; i < hwc.size(0); ++i) {
+    cv::Mat image(static_cast<int>(hwc.size(1)), static_cast<int>(hwc.size(2)), CV_8UC3);
+    std::memcpy(image.data, hwc[i].data_ptr<uint8_t>(), image.total() * 3);
+    images.push_back(image);
+  }
+  return images;
+}
+
+class AutoencoderTask : public learn::TrainingTask {
+ public:
+  AutoencoderTask(const ViewAutoencoderConfig& config, const std::vector<CubeView>& train,
+                  const std::vector<CubeView>& val, Autoencoder net, fs::path out_dir,
+                  int64_t steps_per_epoch)
+      : config_(config),
+        train_(train),
+        val_(val),
+        net_(std::move(net)),
+        out_dir_(std::move(out_dir)),
+        steps_per_epoch_(steps_per_epoch) {}
+
+  learn::TrainingStepLosses Step(int64_t step) override {
+    const auto start = std::chrono::steady_clock::now();
+    core::Rng rng = core::Rng(config_.seed).Fork(static_cast<uint64_t>(step));
+    std::vector<int64_t> indices;
+    for (int k = 0; k < config_.batch_size; ++k) {
+      indices.push_back(rng.UniformInt(0, static_cast<int64_t>(train_.size()) - 1));
+    }
+    const torch::Tensor images = Images(train_, indices);
+    learn::TrainingStepLosses out;
+    out.data_time_s = core::SecondsSince(start);
+    out.loss = (net_->forward(images) - images).pow(2).mean();
+    out.values = {{"loss", out.loss.item<double>()}};
+    return out;
+  }
+
+  std::map<std::string, double> Validate(int64_t /*step*/) override {
+    torch::NoGradGuard no_grad;
+    net_->eval();
+    double sum = 0.0;
+    for (size_t first = 0; first < val_.size(); first += 256) {
+      std::vector<int64_t> indices;
+      for (size_t i = first; i < std::min(val_.size(), first + 256); ++i) {
+        indices.push_back(static_cast<int64_t>(i));
+      }
+      const torch::Tensor images = Images(val_, indices);
+      sum += (net_->forward(images) - images).pow(2).mean().item<double>() *
+             static_cast<double>(indices.size());
+    }
+    net_->train();
+    const double mse = sum / static_cast<double>(val_.size());
+    return {{"val_loss", mse}, {"val_rmse_grey", std::sqrt(mse) / kGreyLevel}};
+  }
+
+  void OnImprovement(int64_t step, const std::map<std::string, double>& metrics) override {
+    learn::CheckpointManifest manifest = Manifest();
+    manifest.step = step;
+    manifest.epoch = EpochOf(step);
+    manifest.metrics = {{"val_rmse_grey", metrics.at("val_rmse_grey")}};
+    learn::SaveCheckpoint(out_dir_ / "model", *net_, nullptr, manifest);
+  }
+
+  learn::CheckpointManifest Manifest() const override {
+    learn::CheckpointManifest manifest;
+    manifest.model = kViewAutoencoderModel;
+    manifest.config = ToJson(config_);
+    manifest.seed = config_.seed;
+    manifest.dataset_fingerprint =
+        std::to_string(train_.size()) + "+" + std::to_string(val_.size());
+    return manifest;
+  }
+
+  int64_t EpochOf(int64_t step) const override { return step / steps_per_epoch_; }
+
+ private:
+  ViewAutoencoderConfig config_;
+  const std::vector<CubeView>& train_;
+  const std::vector<CubeView>& val_;
+  Autoencoder net_;
+  fs::path out_dir_;
+  int64_t steps_per_epoch_;
+};
+
+}  // namespace
+
+void ViewAutoencoderConfig::ValidateOrThrow() const {
+  GRASPOSE_CHECK_ARG(latent >= 2 && latent <= 1024,
+                     "autoencoder latent must be in [2, 1024], got " << latent);
+  GRASPOSE_CHECK_ARG(base_channels >= 4 && base_channels <= 256,
+                     "autoencoder base_channels must be in [4, 256], got " << base_channels);
+  GRASPOSE_CHECK_ARG(image_px == 64, "autoencoder image_px must be 64, got " << image_px);
+  GRASPOSE_CHECK_ARG(epochs >= 1 && epochs <= 1000,
+                     "autoencoder epochs must be in [1, 1000], got " << epochs);
+  GRASPOSE_CHECK_ARG(batch_size >= 1 && batch_size <= 4096,
+                     "autoencoder batch_size must be in [1, 4096], got " << batch_size);
+  schedule.ValidateOrThrow();
+  GRASPOSE_CHECK_ARG(val_fraction > 0.0 && val_fraction <= 0.5,
+                     "autoencoder val_fraction must be in (0, 0.5], got " << val_fraction);
+  GRASPOSE_CHECK_ARG(seed < (uint64_t{1} << 63), "autoencoder seed must be below 2^63");
+}
+
+template <typename Archive>
+void Serialize(Archive& a, ViewAutoencoderConfig& c) {
+  a.Field("latent", c.latent);
+  a.Field("base_channels", c.base_channels);
+  a.Field("image_px", c.image_px);
+  a.Field("epochs", c.epochs);
+  a.Field("batch_size", c.batch_size);
+  a.Object("schedule", c.schedule);
+  a.Field("val_fraction", c.val_fraction);
+  a.Field("seed", c.seed);
+}
+GRASPOSE_INSTANTIATE_SERIALIZE(ViewAutoencoderConfig);
+
+nlohmann::json ToJson(const ViewAutoencoderConfig& config) { return io::WriteConfig(config); }
+
+ViewAutoencoderConfig ViewAutoencoderConfigFromJson(const nlohmann::json& json,
+                                                    const std::string& source) {
+  return io::ReadConfig<ViewAutoencoderConfig>(json, source);
+}
+
+nlohmann::json ToJson(const ViewAutoencoderSummary& summary) {
+  return {{"steps", summary.steps},
+          {"stop_reason", summary.stop_reason},
+          {"seconds", summary.seconds},
+          {"train_views", summary.train_views},
+          {"val_views", summary.val_views},
+          {"best_val_rmse_grey", summary.best_val_rmse},
+          {"mean_image_rmse_grey", summary.mean_image_rmse}};
+}
+
+ViewAutoencoderSummary TrainViewAutoencoder(const ViewAutoencoderConfig& config,
+                                            const fs::path& views_dir, const fs::path& out_dir,
+                                            const core::ProgressOptions& progress) {
+  config.ValidateOrThrow();
+  std::vector<CubeView> views = ReadCubeViews(views_dir);
+  GRASPOSE_CHECK_ARG(
+      !views.empty() && views.front().image.cols == config.image_px,
+      "cube view set " << core::Quote(views_dir.string()) << " does not have 64 px images");
+  const size_t val_count = std::max<size_t>(
+      1, static_cast<size_t>(std::lround(config.val_fraction * static_cast<double>(views.size()))));
+  GRASPOSE_CHECK_ARG(views.size() > val_count,
+                     "cube view set " << core::Quote(views_dir.string()) << " has too few views");
+  const std::vector<CubeView> val(views.end() - static_cast<std::ptrdiff_t>(val_count),
+                                  views.end());
+  views.resize(views.size() - val_count);
+  io::RunFolderOptions folder;
+  folder.config_file = "autoencoder_config.json";
+  folder.what = "an autoencoder training";
+  io::OpenRunFolder(out_dir, {{"autoencoder", ToJson(config)}, {"views", views_dir.string()}},
+                    folder);
+
+  ViewAutoencoderSummary summary;
+  summary.train_views = static_cast<int>(views.size());
+  summary.val_views = static_cast<int>(val.size());
+  {
+    // The baseline: every held-out view predicted as the training views' mean image.
+    torch::NoGradGuard no_grad;
+    torch::Tensor mean = torch::zeros({3, config.image_px, config.image_px});
+    for (size_t first = 0; first < views.size(); first += 512) {
+      std::vector<int64_t> indices;
+      for (size_t i = first; i < std::min(views.size(), first + 512); ++i) {
+        indices.push_back(static_cast<int64_t>(i));
+      }
+      mean += Images(views, indices).sum(0);
+    }
+    mean /= static_cast<double>(views.size());
+    std::vector<int64_t> all(val.size());
+    for (size_t i = 0; i < val.size(); ++i) all[i] = static_cast<int64_t>(i);
+    summary.mean_image_rmse =
+        std::sqrt((Images(val, all) - mean).pow(2).mean().item<double>()) / kGreyLevel;
+  }
+  const int64_t steps_per_epoch =
+      (static_cast<int64_t>(views.size()) + config.batch_size - 1) / config.batch_size;
+  torch::manual_seed(config.seed);
+  Autoencoder net(config);
+  torch::optim::Adam optimizer(net->parameters(),
+                               torch::optim::AdamOptions(config.schedule.base_learning_rate));
+  learn::TrainingLoopConfig loop_config;
+  loop_config.steps = steps_per_epoch * config.epochs;
+  loop_config.eval_every = steps_per_epoch;
+  loop_config.checkpoint_every = steps_per_epoch;
+  loop_config.log_every = std::min<int64_t>(20, steps_per_epoch);
+  loop_config.schedule = config.schedule;
+  loop_config.schedule.total_steps = std::max(loop_config.steps, config.schedule.warmup_steps + 1);
+  loop_config.early_stopping.patience = 1000000;
+  loop_config.label = "training the view autoencoder";
+  learn::TrainingLoop loop(loop_config, *net, optimizer, out_dir / "checkpoint",
+                           out_dir / "metrics.jsonl");
+  if (learn::CheckpointExists(out_dir / "checkpoint")) loop.Resume();
+  AutoencoderTask task(config, views, val, net, out_dir, steps_per_epoch);
+  const learn::TrainingLoopResult run = loop.Run(task, progress);
+  summary.steps = run.steps;
+  summary.stop_reason = run.stop_reason;
+  summary.seconds = run.train_time_s;
+  summary.best_val_rmse = std::numeric_limits<double>::infinity();
+  for (const learn::MetricsEntry& entry : loop.log_entries()) {
+    if (entry.values.count("val_rmse_grey")) {
+      summary.best_val_rmse = std::min(summary.best_val_rmse, entry.values.at("val_rmse_grey"));
+    }
+  }
+  if (!std::isfinite(summary.best_val_rmse)) summary.best_val_rmse = 0.0;
+
+  // Eight held-out views above their reconstructions by the best model.
+  const std::unique_ptr<ViewEncoder> best = ViewEncoder::Load(out_dir);
+  std::vector<cv::Mat> originals;
+  for (size_t i = 0; i < std::min<size_t>(8, val.size()); ++i) originals.push_back(val[i].image);
+  std::vector<cv::Mat> tiles = originals;
+  for (cv::Mat& image : best->Reconstruct(originals)) tiles.push_back(image);
+  io::WriteImage(out_dir / "reconstructions.png",
+                 io::TileFilmstrip(tiles, static_cast<int>(originals.size()), 128,
+                                   "held-out views (top) and their reconstructions, RMSE " +
+                                       core::Fixed(summary.best_val_rmse, 1) + " grey levels"));
+  learn::TrainingCurveOptions curve;
+  curve.title = "nbv view autoencoder: reconstruction MSE (normalised)";
+  curve.log_scale = true;
+  try {
+    learn::WriteTrainingCurvePng(loop.log_entries(), out_dir / "curve.png", {"loss", "val_loss"},
+                                 curve);
+  } catch (const std::invalid_argument&) {
+  }
+  return summary;
+}
+
+struct ViewEncoder::State {
+  Autoencoder net{nullptr};
+  ViewAutoencoderConfig config;
+};
+
+ViewEncoder::ViewEncoder(std::unique_ptr<State> state) : state_(std::move(state)) {}
+ViewEncoder::~ViewEncoder() = default;
+
+std::unique_ptr<ViewEncoder> ViewEncoder::Load(const fs::path& folder) {
+  const fs::path dir = learn::CheckpointExists(folder / "model") ? folder / "model" : folder;
+  const learn::CheckpointManifest manifest = learn::ReadCheckpointManifest(dir);
+  GRASPOSE_CHECK_RUNTIME(manifest.model == kViewAutoencoderModel,
+                         "model folder " << core::Quote(dir.string()) << " holds a "
+                                         << core::Quote(manifest.model)
+                                         << " network, not the view autoencoder");
+  auto state = std::make_unique<State>();
+  state->config = ViewAutoencoderConfigFromJson(manifest.config, dir.string() + ", manifest");
+  state->net = Autoencoder(state->config);
+  learn::LoadCheckpoint(dir, *state->net, nullptr);
+  state->net->eval();
+  return std::unique_ptr<ViewEncoder>(new ViewEncoder(std::move(state)));
+}
+
+int ViewEncoder::latent() const { return state_->config.latent; }
+
+namespace {
+
+torch::Tensor Inputs(const std::vector<cv::Mat>& images_bgr, int image_px) {
+  std::vector<cv::Mat> inputs;
+  for (const cv::Mat& image : images_bgr) {
+    GRASPOSE_CHECK_ARG(image.type() == CV_8UC3, "ViewEncoder: images must be CV_8UC3");
+    cv::Mat resized;
+    cv::resize(image, resized, cv::Size(image_px, image_px), 0, 0, cv::INTER_AREA);
+    inputs.push_back(resized);
+  }
+  return learn::ImagesToTensor(inputs, torch::kCPU);
+}
+
+}  // namespace
+
+std::vector<std::vector<float>> ViewEncoder::Encode(const std::vector<cv::Mat>& images_bgr) {
+  torch::NoGradGuard no_grad;
+  const torch::Tensor latent =
+      state_->net->Encode(Inputs(images_bgr, state_->config.image_px)).contiguous();
+  std::vector<std::vector<float>> out;
+  const float* data = latent.data_ptr<float>();
+  for (int64_t i = 0; i < latent.size(0); ++i) {
+    out.emplace_back(data + i * latent.size(1), data + (i + 1) * latent.size(1));
+  }
+  return out;
+}
+
+std::vector<cv::Mat> ViewEncoder::Reconstruct(const std::vector<cv::Mat>& images_bgr) {
+  torch::NoGradGuard no_grad;
+  return ToImages(state_->net->forward(Inputs(images_bgr, state_->config.image_px)));
+}
+
+}  // namespace graspose::nbv
