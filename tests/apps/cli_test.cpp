@@ -379,7 +379,7 @@ TEST(Cli, NbvEstimatorRendersTrainsAndResumes) {
   testing::TempDir dir;
   io::WriteFileAtomically(dir / "tiny.json", R"({"views": {"image_px": 32, "shard_size": 5,
       "world": {"image_width_px": 64, "image_height_px": 64}},
-      "estimator": {"net": {"base_width": 4}, "batch_size": 4}})");
+      "estimator": {"net": {"base_width": 4}, "training": {"batch_size": 4}}})");
   const std::string command = "nbv estimator --views 12 --epochs 2 --quiet --json --config " +
                               (dir / "tiny.json").string() + " --out " + (dir / "e").string();
   const RunResult run = RunCli(command);
@@ -397,11 +397,11 @@ TEST(Cli, NbvEstimatorRendersTrainsAndResumes) {
                               " --out " + (dir / "ae").string());
   EXPECT_EQ(ae.exit_code, 1);
   EXPECT_THAT(ae.err, HasSubstr("does not have 64 px images"));
-  io::WriteFileAtomically(dir / "bad.json", R"({"estimator": {"epochs": 0}})");
+  io::WriteFileAtomically(dir / "bad.json", R"({"estimator": {"training": {"epochs": 0}}})");
   const RunResult bad = RunCli("nbv estimator --config " + (dir / "bad.json").string() + " --out " +
                                (dir / "b").string());
   EXPECT_EQ(bad.exit_code, 1);
-  EXPECT_THAT(bad.err, HasSubstr("epochs must be in [1, 1000], got 0"));
+  EXPECT_THAT(bad.err, HasSubstr("estimator training.epochs must be in [1, 1000], got 0"));
   EXPECT_EQ(std::count(bad.err.begin(), bad.err.end(), '\n'), 1) << bad.err;
 }
 

@@ -237,7 +237,7 @@ CommandResult RunEstimator(const EstimatorOptions& settings, const GlobalOptions
     }
   }
   if (settings.views > 0) views.views = settings.views;
-  if (settings.epochs > 0) estimator.epochs = settings.epochs;
+  if (settings.epochs > 0) estimator.training.epochs = settings.epochs;
   estimator.image_px = views.image_px;
   views.ValidateOrThrow();
   estimator.ValidateOrThrow();
@@ -287,7 +287,7 @@ CommandResult RunAutoencoder(const AutoencoderOptions& settings, const GlobalOpt
   if (!settings.config.empty()) {
     config = nbv::ViewAutoencoderConfigFromJson(io::ReadJsonFile(settings.config), settings.config);
   }
-  if (settings.epochs > 0) config.epochs = settings.epochs;
+  if (settings.epochs > 0) config.training.epochs = settings.epochs;
   if (settings.latent > 0) config.latent = settings.latent;
   config.ValidateOrThrow();
   at::set_num_threads(options.threads > 0 ? options.threads : core::HardwareThreads());

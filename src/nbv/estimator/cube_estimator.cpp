@@ -22,6 +22,7 @@
 #include "graspose/learn/rotation_layers.h"
 #include "graspose/learn/training_loop.h"
 #include "graspose/nbv/estimator/cube_views.h"
+#include "view_training_internal.h"
 
 namespace graspose::nbv {
 namespace {
@@ -73,12 +74,6 @@ torch::Tensor Rotations(const std::vector<CubeView>& views, const std::vector<in
   return torch::tensor(values).view({static_cast<int64_t>(indices.size()), 3, 3});
 }
 
-torch::Tensor Images(const std::vector<CubeView>& views, const std::vector<int64_t>& indices) {
-  std::vector<cv::Mat> images;
-  for (const int64_t i : indices) images.push_back(views[static_cast<size_t>(i)].image);
-  return learn::ImagesToTensor(images, torch::kCPU);
-}
-
 class CubeTask : public learn::TrainingTask {
  public:
   CubeTask(const CubeEstimatorConfig& config, std::vector<CubeView> train,
@@ -94,12 +89,9 @@ class CubeTask : public learn::TrainingTask {
 
   learn::TrainingStepLosses Step(int64_t step) override {
     const auto start = std::chrono::steady_clock::now();
-    core::Rng rng = core::Rng(config_.seed).Fork(static_cast<uint64_t>(step));
-    std::vector<int64_t> indices;
-    for (int k = 0; k < config_.batch_size; ++k) {
-      indices.push_back(rng.UniformInt(0, static_cast<int64_t>(train_.size()) - 1));
-    }
-    const torch::Tensor images = Images(train_, indices);
+    const std::vector<int64_t> indices =
+        internal::BatchIndices(config_.training, step, train_.size());
+    const torch::Tensor images = internal::ViewImages(train_, indices);
     const torch::Tensor truth = Rotations(train_, indices);
     learn::TrainingStepLosses out;
     out.data_time_s = core::SecondsSince(start);
@@ -114,12 +106,10 @@ class CubeTask : public learn::TrainingTask {
     double sum = 0.0, red_sum = 0.0;
     int red = 0;
     for (size_t first = 0; first < val_.size(); first += 256) {
-      std::vector<int64_t> indices;
-      for (size_t i = first; i < std::min(val_.size(), first + 256); ++i) {
-        indices.push_back(static_cast<int64_t>(i));
-      }
-      const torch::Tensor angles =
-          SymmetricAngles(net_->forward(Images(val_, indices)), Rotations(val_, indices));
+      const std::vector<int64_t> indices =
+          internal::AllIndices(first, std::min(val_.size(), first + 256));
+      const torch::Tensor angles = SymmetricAngles(
+          net_->forward(internal::ViewImages(val_, indices)), Rotations(val_, indices));
       for (size_t k = 0; k < indices.size(); ++k) {
         const double angle = angles[static_cast<int64_t>(k)].item<double>();
         sum += angle;
@@ -161,7 +151,7 @@ class CubeTask : public learn::TrainingTask {
     learn::CheckpointManifest manifest;
     manifest.model = kCubeEstimatorModel;
     manifest.config = ToJson(config_);
-    manifest.seed = config_.seed;
+    manifest.seed = config_.training.seed;
     manifest.dataset_fingerprint =
         std::to_string(train_.size()) + "+" + std::to_string(val_.size());
     return manifest;
@@ -189,25 +179,14 @@ void CubeEstimatorConfig::ValidateOrThrow() const {
                          << net.num_outputs << " and " << net.input_channels);
   GRASPOSE_CHECK_ARG(image_px >= 16 && image_px <= 256,
                      "estimator image_px must be in [16, 256], got " << image_px);
-  GRASPOSE_CHECK_ARG(epochs >= 1 && epochs <= 1000,
-                     "estimator epochs must be in [1, 1000], got " << epochs);
-  GRASPOSE_CHECK_ARG(batch_size >= 1 && batch_size <= 4096,
-                     "estimator batch_size must be in [1, 4096], got " << batch_size);
-  schedule.ValidateOrThrow();
-  GRASPOSE_CHECK_ARG(val_fraction > 0.0 && val_fraction <= 0.5,
-                     "estimator val_fraction must be in (0, 0.5], got " << val_fraction);
-  GRASPOSE_CHECK_ARG(seed < (uint64_t{1} << 63), "estimator seed must be below 2^63");
+  training.ValidateOrThrow("estimator");
 }
 
 template <typename Archive>
 void Serialize(Archive& a, CubeEstimatorConfig& c) {
   a.Object("net", c.net);
   a.Field("image_px", c.image_px);
-  a.Field("epochs", c.epochs);
-  a.Field("batch_size", c.batch_size);
-  a.Object("schedule", c.schedule);
-  a.Field("val_fraction", c.val_fraction);
-  a.Field("seed", c.seed);
+  a.Object("training", c.training);
 }
 GRASPOSE_INSTANTIATE_SERIALIZE(CubeEstimatorConfig);
 
@@ -239,18 +218,7 @@ CubeEstimatorSummary TrainCubeEstimator(const CubeEstimatorConfig& config,
                                         const fs::path& views_dir, const fs::path& out_dir,
                                         const core::ProgressOptions& progress) {
   config.ValidateOrThrow();
-  std::vector<CubeView> views = ReadCubeViews(views_dir);
-  GRASPOSE_CHECK_ARG(!views.empty() && views.front().image.cols == config.image_px,
-                     "cube view set " << core::Quote(views_dir.string()) << " has images of "
-                                      << (views.empty() ? 0 : views.front().image.cols)
-                                      << " px; the estimator reads " << config.image_px);
-  const size_t val_count = std::max<size_t>(
-      1, static_cast<size_t>(std::lround(config.val_fraction * static_cast<double>(views.size()))));
-  GRASPOSE_CHECK_ARG(views.size() >= val_count + 1,
-                     "cube view set " << core::Quote(views_dir.string()) << " has too few views ("
-                                      << views.size() << ")");
-  std::vector<CubeView> val(views.end() - static_cast<std::ptrdiff_t>(val_count), views.end());
-  views.resize(views.size() - val_count);
+  internal::ViewSplit split = internal::LoadViewSplit(views_dir, config.image_px, config.training);
   io::RunFolderOptions folder;
   folder.config_file = "estimator_config.json";
   folder.what = "a cube estimator training";
@@ -258,27 +226,20 @@ CubeEstimatorSummary TrainCubeEstimator(const CubeEstimatorConfig& config,
                     folder);
 
   CubeEstimatorSummary summary;
-  summary.train_views = static_cast<int>(views.size());
-  summary.val_views = static_cast<int>(val.size());
-  const int64_t steps_per_epoch =
-      (static_cast<int64_t>(views.size()) + config.batch_size - 1) / config.batch_size;
-  torch::manual_seed(config.seed);
+  summary.train_views = static_cast<int>(split.train.size());
+  summary.val_views = static_cast<int>(split.val.size());
+  const int64_t steps_per_epoch = split.steps_per_epoch;
+  torch::manual_seed(config.training.seed);
   CubeRotationNet net(config.net);
-  torch::optim::Adam optimizer(net->parameters(),
-                               torch::optim::AdamOptions(config.schedule.base_learning_rate));
-  learn::TrainingLoopConfig loop_config;
-  loop_config.steps = steps_per_epoch * config.epochs;
-  loop_config.eval_every = steps_per_epoch;
-  loop_config.checkpoint_every = steps_per_epoch;
-  loop_config.log_every = std::min<int64_t>(20, steps_per_epoch);
-  loop_config.schedule = config.schedule;
-  loop_config.schedule.total_steps = std::max(loop_config.steps, config.schedule.warmup_steps + 1);
-  loop_config.early_stopping.patience = 1000000;
-  loop_config.label = "training the cube estimator";
+  torch::optim::Adam optimizer(
+      net->parameters(), torch::optim::AdamOptions(config.training.schedule.base_learning_rate));
+  const learn::TrainingLoopConfig loop_config =
+      internal::EpochLoopConfig(config.training, steps_per_epoch, "training the cube estimator");
   learn::TrainingLoop loop(loop_config, *net, optimizer, out_dir / "checkpoint",
                            out_dir / "metrics.jsonl");
   if (learn::CheckpointExists(out_dir / "checkpoint")) loop.Resume();
-  CubeTask task(config, std::move(views), std::move(val), net, out_dir, steps_per_epoch, &summary);
+  CubeTask task(config, std::move(split.train), std::move(split.val), net, out_dir, steps_per_epoch,
+                &summary);
   const learn::TrainingLoopResult run = loop.Run(task, progress);
   summary.steps = run.steps;
   summary.stop_reason = run.stop_reason;

@@ -26,6 +26,7 @@
 #include "graspose/learn/metrics_log.h"
 #include "graspose/learn/training_loop.h"
 #include "graspose/nbv/estimator/cube_views.h"
+#include "view_training_internal.h"
 
 namespace graspose::nbv {
 namespace {
@@ -83,12 +84,6 @@ class AutoencoderImpl : public torch::nn::Module {
 };
 TORCH_MODULE(Autoencoder);
 
-torch::Tensor Images(const std::vector<CubeView>& views, const std::vector<int64_t>& indices) {
-  std::vector<cv::Mat> images;
-  for (const int64_t i : indices) images.push_back(views[static_cast<size_t>(i)].image);
-  return learn::ImagesToTensor(images, torch::kCPU);
-}
-
 // Normalised [B, 3, H, W] RGB back to BGR CV_8UC3 images.
 std::vector<cv::Mat> ToImages(const torch::Tensor& normalised) {
   const torch::Tensor bytes =
@@ -117,12 +112,8 @@ class AutoencoderTask : public learn::TrainingTask {
 
   learn::TrainingStepLosses Step(int64_t step) override {
     const auto start = std::chrono::steady_clock::now();
-    core::Rng rng = core::Rng(config_.seed).Fork(static_cast<uint64_t>(step));
-    std::vector<int64_t> indices;
-    for (int k = 0; k < config_.batch_size; ++k) {
-      indices.push_back(rng.UniformInt(0, static_cast<int64_t>(train_.size()) - 1));
-    }
-    const torch::Tensor images = Images(train_, indices);
+    const torch::Tensor images =
+        internal::ViewImages(train_, internal::BatchIndices(config_.training, step, train_.size()));
     learn::TrainingStepLosses out;
     out.data_time_s = core::SecondsSince(start);
     out.loss = (net_->forward(images) - images).pow(2).mean();
@@ -135,11 +126,9 @@ class AutoencoderTask : public learn::TrainingTask {
     net_->eval();
     double sum = 0.0;
     for (size_t first = 0; first < val_.size(); first += 256) {
-      std::vector<int64_t> indices;
-      for (size_t i = first; i < std::min(val_.size(), first + 256); ++i) {
-        indices.push_back(static_cast<int64_t>(i));
-      }
-      const torch::Tensor images = Images(val_, indices);
+      const std::vector<int64_t> indices =
+          internal::AllIndices(first, std::min(val_.size(), first + 256));
+      const torch::Tensor images = internal::ViewImages(val_, indices);
       sum += (net_->forward(images) - images).pow(2).mean().item<double>() *
              static_cast<double>(indices.size());
     }
@@ -160,7 +149,7 @@ class AutoencoderTask : public learn::TrainingTask {
     learn::CheckpointManifest manifest;
     manifest.model = kViewAutoencoderModel;
     manifest.config = ToJson(config_);
-    manifest.seed = config_.seed;
+    manifest.seed = config_.training.seed;
     manifest.dataset_fingerprint =
         std::to_string(train_.size()) + "+" + std::to_string(val_.size());
     return manifest;
@@ -185,14 +174,7 @@ void ViewAutoencoderConfig::ValidateOrThrow() const {
   GRASPOSE_CHECK_ARG(base_channels >= 4 && base_channels <= 256,
                      "autoencoder base_channels must be in [4, 256], got " << base_channels);
   GRASPOSE_CHECK_ARG(image_px == 64, "autoencoder image_px must be 64, got " << image_px);
-  GRASPOSE_CHECK_ARG(epochs >= 1 && epochs <= 1000,
-                     "autoencoder epochs must be in [1, 1000], got " << epochs);
-  GRASPOSE_CHECK_ARG(batch_size >= 1 && batch_size <= 4096,
-                     "autoencoder batch_size must be in [1, 4096], got " << batch_size);
-  schedule.ValidateOrThrow();
-  GRASPOSE_CHECK_ARG(val_fraction > 0.0 && val_fraction <= 0.5,
-                     "autoencoder val_fraction must be in (0, 0.5], got " << val_fraction);
-  GRASPOSE_CHECK_ARG(seed < (uint64_t{1} << 63), "autoencoder seed must be below 2^63");
+  training.ValidateOrThrow("autoencoder");
 }
 
 template <typename Archive>
@@ -200,11 +182,7 @@ void Serialize(Archive& a, ViewAutoencoderConfig& c) {
   a.Field("latent", c.latent);
   a.Field("base_channels", c.base_channels);
   a.Field("image_px", c.image_px);
-  a.Field("epochs", c.epochs);
-  a.Field("batch_size", c.batch_size);
-  a.Object("schedule", c.schedule);
-  a.Field("val_fraction", c.val_fraction);
-  a.Field("seed", c.seed);
+  a.Object("training", c.training);
 }
 GRASPOSE_INSTANTIATE_SERIALIZE(ViewAutoencoderConfig);
 
@@ -229,17 +207,10 @@ ViewAutoencoderSummary TrainViewAutoencoder(const ViewAutoencoderConfig& config,
                                             const fs::path& views_dir, const fs::path& out_dir,
                                             const core::ProgressOptions& progress) {
   config.ValidateOrThrow();
-  std::vector<CubeView> views = ReadCubeViews(views_dir);
-  GRASPOSE_CHECK_ARG(
-      !views.empty() && views.front().image.cols == config.image_px,
-      "cube view set " << core::Quote(views_dir.string()) << " does not have 64 px images");
-  const size_t val_count = std::max<size_t>(
-      1, static_cast<size_t>(std::lround(config.val_fraction * static_cast<double>(views.size()))));
-  GRASPOSE_CHECK_ARG(views.size() > val_count,
-                     "cube view set " << core::Quote(views_dir.string()) << " has too few views");
-  const std::vector<CubeView> val(views.end() - static_cast<std::ptrdiff_t>(val_count),
-                                  views.end());
-  views.resize(views.size() - val_count);
+  const internal::ViewSplit split =
+      internal::LoadViewSplit(views_dir, config.image_px, config.training);
+  const std::vector<CubeView>& views = split.train;
+  const std::vector<CubeView>& val = split.val;
   io::RunFolderOptions folder;
   folder.config_file = "autoencoder_config.json";
   folder.what = "an autoencoder training";
@@ -254,33 +225,25 @@ ViewAutoencoderSummary TrainViewAutoencoder(const ViewAutoencoderConfig& config,
     torch::NoGradGuard no_grad;
     torch::Tensor mean = torch::zeros({3, config.image_px, config.image_px});
     for (size_t first = 0; first < views.size(); first += 512) {
-      std::vector<int64_t> indices;
-      for (size_t i = first; i < std::min(views.size(), first + 512); ++i) {
-        indices.push_back(static_cast<int64_t>(i));
-      }
-      mean += Images(views, indices).sum(0);
+      mean += internal::ViewImages(views,
+                                   internal::AllIndices(first, std::min(views.size(), first + 512)))
+                  .sum(0);
     }
     mean /= static_cast<double>(views.size());
-    std::vector<int64_t> all(val.size());
-    for (size_t i = 0; i < val.size(); ++i) all[i] = static_cast<int64_t>(i);
     summary.mean_image_rmse =
-        std::sqrt((Images(val, all) - mean).pow(2).mean().item<double>()) / kGreyLevel;
+        std::sqrt((internal::ViewImages(val, internal::AllIndices(0, val.size())) - mean)
+                      .pow(2)
+                      .mean()
+                      .item<double>()) /
+        kGreyLevel;
   }
-  const int64_t steps_per_epoch =
-      (static_cast<int64_t>(views.size()) + config.batch_size - 1) / config.batch_size;
-  torch::manual_seed(config.seed);
+  const int64_t steps_per_epoch = split.steps_per_epoch;
+  torch::manual_seed(config.training.seed);
   Autoencoder net(config);
-  torch::optim::Adam optimizer(net->parameters(),
-                               torch::optim::AdamOptions(config.schedule.base_learning_rate));
-  learn::TrainingLoopConfig loop_config;
-  loop_config.steps = steps_per_epoch * config.epochs;
-  loop_config.eval_every = steps_per_epoch;
-  loop_config.checkpoint_every = steps_per_epoch;
-  loop_config.log_every = std::min<int64_t>(20, steps_per_epoch);
-  loop_config.schedule = config.schedule;
-  loop_config.schedule.total_steps = std::max(loop_config.steps, config.schedule.warmup_steps + 1);
-  loop_config.early_stopping.patience = 1000000;
-  loop_config.label = "training the view autoencoder";
+  torch::optim::Adam optimizer(
+      net->parameters(), torch::optim::AdamOptions(config.training.schedule.base_learning_rate));
+  const learn::TrainingLoopConfig loop_config =
+      internal::EpochLoopConfig(config.training, steps_per_epoch, "training the view autoencoder");
   learn::TrainingLoop loop(loop_config, *net, optimizer, out_dir / "checkpoint",
                            out_dir / "metrics.jsonl");
   if (learn::CheckpointExists(out_dir / "checkpoint")) loop.Resume();

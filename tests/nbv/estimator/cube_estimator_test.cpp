@@ -79,9 +79,9 @@ TEST(CubeEstimator, TrainsKeepsEveryEpochAndLoadsForEstimates) {
   CubeEstimatorConfig config;
   config.net.base_width = 4;
   config.image_px = 32;
-  config.epochs = 2;
-  config.batch_size = 4;
-  config.val_fraction = 0.25;
+  config.training.epochs = 2;
+  config.training.batch_size = 4;
+  config.training.val_fraction = 0.25;
   const CubeEstimatorSummary summary =
       TrainCubeEstimator(config, temp / "views", temp / "estimator", quiet);
   EXPECT_EQ(summary.train_views, 9);
@@ -122,9 +122,9 @@ TEST(ViewAutoencoder, TrainsWritesReconstructionsAndEncodes) {
   ViewAutoencoderConfig config;
   config.latent = 8;
   config.base_channels = 4;
-  config.epochs = 2;
-  config.batch_size = 4;
-  config.val_fraction = 0.25;
+  config.training.epochs = 2;
+  config.training.batch_size = 4;
+  config.training.val_fraction = 0.25;
   const ViewAutoencoderSummary summary =
       TrainViewAutoencoder(config, temp / "views", temp / "ae", quiet);
   EXPECT_EQ(summary.steps, 6);
@@ -144,9 +144,9 @@ TEST(ViewAutoencoder, TrainsWritesReconstructionsAndEncodes) {
   // Another network's folder is named.
   CubeEstimatorConfig estimator;
   estimator.net.base_width = 4;
-  estimator.epochs = 1;
-  estimator.batch_size = 4;
-  estimator.val_fraction = 0.25;
+  estimator.training.epochs = 1;
+  estimator.training.batch_size = 4;
+  estimator.training.val_fraction = 0.25;
   TrainCubeEstimator(estimator, temp / "views", temp / "estimator", quiet);
   try {
     ViewEncoder::Load(temp / "estimator");

@@ -25,6 +25,7 @@
 #include "graspose/io/pose_estimator.h"
 #include "graspose/learn/network_config.h"
 #include "graspose/learn/trainer.h"
+#include "graspose/nbv/estimator/view_training.h"
 
 namespace graspose::nbv {
 
@@ -44,17 +45,9 @@ struct CubeEstimatorConfig {
   }();
   /// Input side (px), in [16, 256]; must be the view set's. Default 64.
   int image_px = 64;
-  /// Epochs (passes over the training views), in [1, 1000]; the model of each is kept. Default
-  /// 25 (thesis 5.2.1).
-  int epochs = 25;
-  /// Views per step, in [1, 4096]. Default 64.
-  int batch_size = 64;
-  learn::LearningRateScheduleConfig schedule;
-  /// Held-out views (the last ones), in (0, 0.5]. Default 0.1.
-  double val_fraction = 0.1;
-  /// Seed of the initialisation and the batches, in [0, 2^63).
-  uint64_t seed = 1;
-
+  /// Epochs (the model of each is kept; thesis 5.2.1: 25), batches, schedule, held-out share,
+  /// seed.
+  ViewTrainingConfig training;
   /// Throws std::invalid_argument naming the field and its value when one is out of range.
   void ValidateOrThrow() const;
 };

@@ -21,6 +21,7 @@
 
 #include "graspose/core/progress.h"
 #include "graspose/learn/trainer.h"
+#include "graspose/nbv/estimator/view_training.h"
 
 namespace graspose::nbv {
 
@@ -34,14 +35,12 @@ struct ViewAutoencoderConfig {
   int base_channels = 16;
   /// Input side (px): 64 (four stride-2 layers to 4 x 4).
   int image_px = 64;
-  /// Epochs and batch, as the estimator's. Defaults 20 and 64.
-  int epochs = 20;
-  int batch_size = 64;
-  learn::LearningRateScheduleConfig schedule;
-  /// Held-out views (the last ones), in (0, 0.5]. Default 0.1.
-  double val_fraction = 0.1;
-  uint64_t seed = 1;
-
+  /// Epochs (default 20), batches, schedule, held-out share, seed.
+  ViewTrainingConfig training = [] {
+    ViewTrainingConfig config;
+    config.epochs = 20;
+    return config;
+  }();
   /// Throws std::invalid_argument naming the field and its value when one is out of range.
   void ValidateOrThrow() const;
 };
