@@ -148,13 +148,8 @@ class CubeTask : public learn::TrainingTask {
   }
 
   learn::CheckpointManifest Manifest() const override {
-    learn::CheckpointManifest manifest;
-    manifest.model = kCubeEstimatorModel;
-    manifest.config = ToJson(config_);
-    manifest.seed = config_.training.seed;
-    manifest.dataset_fingerprint =
-        std::to_string(train_.size()) + "+" + std::to_string(val_.size());
-    return manifest;
+    return internal::ViewModelManifest(kCubeEstimatorModel, ToJson(config_), config_.training,
+                                       train_.size(), val_.size());
   }
 
   /// Epochs completed after `step` steps.
@@ -281,12 +276,8 @@ CubePoseEstimator::CubePoseEstimator(std::unique_ptr<State> state) : state_(std:
 CubePoseEstimator::~CubePoseEstimator() = default;
 
 std::unique_ptr<CubePoseEstimator> CubePoseEstimator::Load(const fs::path& folder) {
-  const fs::path dir = learn::CheckpointExists(folder / "model") ? folder / "model" : folder;
-  const learn::CheckpointManifest manifest = learn::ReadCheckpointManifest(dir);
-  GRASPOSE_CHECK_RUNTIME(manifest.model == kCubeEstimatorModel,
-                         "model folder " << core::Quote(dir.string()) << " holds a "
-                                         << core::Quote(manifest.model)
-                                         << " network, not the cube estimator");
+  const auto [dir, manifest] =
+      internal::FindViewModel(folder, kCubeEstimatorModel, "cube estimator");
   const CubeEstimatorConfig config =
       CubeEstimatorConfigFromJson(manifest.config, dir.string() + ", manifest config");
   auto state = std::make_unique<State>();

@@ -146,13 +146,8 @@ class AutoencoderTask : public learn::TrainingTask {
   }
 
   learn::CheckpointManifest Manifest() const override {
-    learn::CheckpointManifest manifest;
-    manifest.model = kViewAutoencoderModel;
-    manifest.config = ToJson(config_);
-    manifest.seed = config_.training.seed;
-    manifest.dataset_fingerprint =
-        std::to_string(train_.size()) + "+" + std::to_string(val_.size());
-    return manifest;
+    return internal::ViewModelManifest(kViewAutoencoderModel, ToJson(config_), config_.training,
+                                       train_.size(), val_.size());
   }
 
   int64_t EpochOf(int64_t step) const override { return step / steps_per_epoch_; }
@@ -290,12 +285,8 @@ ViewEncoder::ViewEncoder(std::unique_ptr<State> state) : state_(std::move(state)
 ViewEncoder::~ViewEncoder() = default;
 
 std::unique_ptr<ViewEncoder> ViewEncoder::Load(const fs::path& folder) {
-  const fs::path dir = learn::CheckpointExists(folder / "model") ? folder / "model" : folder;
-  const learn::CheckpointManifest manifest = learn::ReadCheckpointManifest(dir);
-  GRASPOSE_CHECK_RUNTIME(manifest.model == kViewAutoencoderModel,
-                         "model folder " << core::Quote(dir.string()) << " holds a "
-                                         << core::Quote(manifest.model)
-                                         << " network, not the view autoencoder");
+  const auto [dir, manifest] =
+      internal::FindViewModel(folder, kViewAutoencoderModel, "view autoencoder");
   auto state = std::make_unique<State>();
   state->config = ViewAutoencoderConfigFromJson(manifest.config, dir.string() + ", manifest");
   state->net = Autoencoder(state->config);

@@ -90,5 +90,28 @@ learn::TrainingLoopConfig EpochLoopConfig(const ViewTrainingConfig& training,
   return loop;
 }
 
+learn::CheckpointManifest ViewModelManifest(const char* model, const nlohmann::json& config,
+                                            const ViewTrainingConfig& training, size_t train_views,
+                                            size_t val_views) {
+  learn::CheckpointManifest manifest;
+  manifest.model = model;
+  manifest.config = config;
+  manifest.seed = training.seed;
+  manifest.dataset_fingerprint = std::to_string(train_views) + "+" + std::to_string(val_views);
+  return manifest;
+}
+
+std::pair<std::filesystem::path, learn::CheckpointManifest> FindViewModel(
+    const std::filesystem::path& folder, const char* model, const std::string& what) {
+  const std::filesystem::path dir =
+      learn::CheckpointExists(folder / "model") ? folder / "model" : folder;
+  learn::CheckpointManifest manifest = learn::ReadCheckpointManifest(dir);
+  GRASPOSE_CHECK_RUNTIME(manifest.model == model, "model folder " << core::Quote(dir.string())
+                                                                  << " holds a "
+                                                                  << core::Quote(manifest.model)
+                                                                  << " network, not the " << what);
+  return {dir, std::move(manifest)};
+}
+
 }  // namespace internal
 }  // namespace graspose::nbv

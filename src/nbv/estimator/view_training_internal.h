@@ -7,8 +7,10 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include "graspose/learn/checkpoint.h"
 #include "graspose/learn/training_loop.h"
 #include "graspose/nbv/estimator/cube_views.h"
 #include "graspose/nbv/estimator/view_training.h"
@@ -39,5 +41,17 @@ std::vector<int64_t> AllIndices(size_t first, size_t last);
 /// epoch, no early stopping.
 learn::TrainingLoopConfig EpochLoopConfig(const ViewTrainingConfig& training,
                                           int64_t steps_per_epoch, const std::string& label);
+
+/// The manifest of a view network's model folder: its name, config and seed, and the split's
+/// sizes ("train+val") as the data fingerprint.
+learn::CheckpointManifest ViewModelManifest(const char* model, const nlohmann::json& config,
+                                            const ViewTrainingConfig& training, size_t train_views,
+                                            size_t val_views);
+
+/// The model folder of a view network to load: `folder/model` when `folder` is a training
+/// folder, else `folder`; its manifest must name `model` (`what` in the message). Throws
+/// std::runtime_error naming the folder otherwise.
+std::pair<std::filesystem::path, learn::CheckpointManifest> FindViewModel(
+    const std::filesystem::path& folder, const char* model, const std::string& what);
 
 }  // namespace graspose::nbv::internal
