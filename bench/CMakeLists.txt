@@ -18,3 +18,5 @@ graspose_bench(NAME cloth_world_bench SOURCES cloth_world_bench.cpp DEPS graspos
 graspose_bench(NAME cloth_size_plot SOURCES cloth_size_plot.cpp DEPS graspose::learn graspose::io graspose::core)
 # Plain executable: edge classification time and accuracy per patch budget.
 graspose_bench(NAME cloth_edges_bench SOURCES cloth_edges_bench.cpp DEPS graspose::cloth_train graspose::io graspose::core opencv_imgcodecs)
+# The next-best-view policy's action time (encoder, estimator, actor).
+graspose_bench(NAME nbv_policy_bench SOURCES nbv_policy_bench.cpp DEPS graspose::nbv_agent graspose::core)

@@ -5,6 +5,7 @@
 #include <cstddef>
 
 #include "graspose/core/error.h"
+#include "graspose/core/random.h"
 
 namespace graspose::core {
 
@@ -45,6 +46,35 @@ double StandardDeviation(const std::vector<double>& values) {
   double sum = 0.0;
   for (const double value : values) sum += (value - mean) * (value - mean);
   return std::sqrt(sum / static_cast<double>(values.size()));
+}
+
+MeanInterval BootstrapMeanInterval(const std::vector<double>& values, double level, int resamples,
+                                   uint64_t seed) {
+  GRASPOSE_CHECK_ARG(level > 0.0 && level < 1.0,
+                     "BootstrapMeanInterval: level must be in (0, 1), got " << level);
+  GRASPOSE_CHECK_ARG(resamples >= 100,
+                     "BootstrapMeanInterval: resamples must be >= 100, got " << resamples);
+  MeanInterval interval;
+  if (values.empty()) return interval;
+  interval.mean = Mean(values);
+  Rng rng(seed);
+  const int64_t n = static_cast<int64_t>(values.size());
+  std::vector<double> means(static_cast<size_t>(resamples));
+  for (double& mean : means) {
+    double sum = 0.0;
+    for (int64_t i = 0; i < n; ++i) sum += values[static_cast<size_t>(rng.UniformInt(0, n - 1))];
+    mean = sum / static_cast<double>(n);
+  }
+  std::sort(means.begin(), means.end());
+  const auto at = [&](double q) {
+    const double position = q * static_cast<double>(resamples - 1);
+    const size_t below = static_cast<size_t>(std::floor(position));
+    const size_t above = std::min(below + 1, means.size() - 1);
+    return means[below] + (position - static_cast<double>(below)) * (means[above] - means[below]);
+  };
+  interval.low = at(0.5 * (1.0 - level));
+  interval.high = at(0.5 * (1.0 + level));
+  return interval;
 }
 
 }  // namespace graspose::core

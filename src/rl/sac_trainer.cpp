@@ -201,7 +201,8 @@ std::vector<double> EvaluatePolicy(const SacAgent& agent, Env& env, int episodes
 }
 
 SacTrainingResult TrainSac(const SacTrainingConfig& config, Env& env, Env& eval_env,
-                           const fs::path& dir, const core::ProgressOptions& progress) {
+                           const fs::path& dir, const core::ProgressOptions& progress,
+                           const fs::path& initial_policy) {
   config.ValidateOrThrow();
   const BoxSpec observation_spec = env.observation_spec();
   const BoxSpec action_spec = env.action_spec();
@@ -228,6 +229,15 @@ SacTrainingResult TrainSac(const SacTrainingConfig& config, Env& env, Env& eval_
     state = LoadRun(checkpoint_dir, agent, &buffer, &rng, env.name());
     // An evaluation written after the checkpoint is redone: the file matches the checkpoint.
     WriteEvaluations(evaluations_path, state.evaluations);
+  } else if (!initial_policy.empty()) {
+    const fs::path from = learn::CheckpointExists(initial_policy / "checkpoint")
+                              ? initial_policy / "checkpoint"
+                              : initial_policy;
+    const learn::CheckpointManifest manifest = learn::ReadCheckpointManifest(from);
+    CheckModelFits(from, manifest, env.name(), observation_dim, action_dim);
+    learn::LoadCheckpoint(from, *agent.networks(), nullptr);
+    GRASPOSE_LOG(kInfo) << "starting from the networks of " << core::Quote(from.string()) << " ("
+                        << manifest.step << " steps)";
   }
   learn::MetricsLog metrics = resumed ? learn::MetricsLog::Resume(metrics_path, state.step)
                                       : learn::MetricsLog::Create(metrics_path);
@@ -344,6 +354,33 @@ SacTrainingResult TrainSac(const SacTrainingConfig& config, Env& env, Env& eval_
   result.updates_per_s = state.update_time_s > 0.0 ? state.updates / state.update_time_s : 0.0;
   result.evaluations = state.evaluations;
   return result;
+}
+
+void WriteSacCurves(const fs::path& dir, const std::string& title) {
+  const std::vector<learn::MetricsEntry> log = learn::ReadMetricsLog(dir / "metrics.jsonl");
+  // Only the keys the log has.
+  const auto present = [&](std::vector<std::string> keys) {
+    keys.erase(std::remove_if(keys.begin(), keys.end(),
+                              [&](const std::string& key) {
+                                return std::none_of(log.begin(), log.end(),
+                                                    [&](const learn::MetricsEntry& entry) {
+                                                      return entry.values.count(key) > 0;
+                                                    });
+                              }),
+               keys.end());
+    return keys;
+  };
+  learn::TrainingCurveOptions plot;
+  plot.x_label = "environment steps";
+  plot.title = title + ": returns";
+  const std::vector<std::string> returns = present({"episode_return", "eval_return_mean"});
+  if (!returns.empty()) learn::WriteTrainingCurvePng(log, dir / "returns.png", returns, plot);
+  const std::vector<std::string> losses = present({"critic_loss", "temperature"});
+  if (!losses.empty()) {
+    plot.title = title + ": critic loss and temperature";
+    plot.log_scale = true;
+    learn::WriteTrainingCurvePng(log, dir / "losses.png", losses, plot);
+  }
 }
 
 SacAgent LoadSacAgent(const fs::path& folder, const Env& env) {

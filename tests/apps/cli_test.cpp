@@ -25,12 +25,36 @@ using ::testing::HasSubstr;
 using testing::RunCli;
 using testing::RunResult;
 
-constexpr const char* kCommands[] = {
-    "version",     "render-demo", "camera",      "board",        "sim-capture",
-    "capture",     "augment",     "eval-labels", "bop-info",     "train",
-    "predict",     "eval",        "demo",        "cloth",        "cloth generate",
-    "cloth train", "cloth edges", "cloth eval",  "cloth unfold", "cloth demo",
-    "rl",          "rl pendulum", "nbv",         "nbv world"};
+constexpr const char* kCommands[] = {"version",
+                                     "render-demo",
+                                     "camera",
+                                     "board",
+                                     "sim-capture",
+                                     "capture",
+                                     "augment",
+                                     "eval-labels",
+                                     "bop-info",
+                                     "train",
+                                     "predict",
+                                     "eval",
+                                     "demo",
+                                     "cloth",
+                                     "cloth generate",
+                                     "cloth train",
+                                     "cloth edges",
+                                     "cloth eval",
+                                     "cloth unfold",
+                                     "cloth demo",
+                                     "rl",
+                                     "rl pendulum",
+                                     "nbv",
+                                     "nbv world",
+                                     "nbv estimator",
+                                     "nbv autoencoder",
+                                     "nbv train",
+                                     "nbv eval",
+                                     "nbv episode",
+                                     "nbv demo"};
 
 TEST(Cli, HelpListsSubcommands) {
   const RunResult run = RunCli("--help");
@@ -403,6 +427,105 @@ TEST(Cli, NbvEstimatorRendersTrainsAndResumes) {
   EXPECT_EQ(bad.exit_code, 1);
   EXPECT_THAT(bad.err, HasSubstr("estimator training.epochs must be in [1, 1000], got 0"));
   EXPECT_EQ(std::count(bad.err.begin(), bad.err.end(), '\n'), 1) << bad.err;
+}
+
+TEST(Cli, NbvTrainEvalAndEpisodeRunEndToEndOnTinyNetworks) {
+  testing::TempDir dir;
+  const std::string world = R"("world": {"image_width_px": 64, "image_height_px": 64)";
+  io::WriteFileAtomically(dir / "estimator.json", R"({"views": {"shard_size": 12, )" + world +
+                                                      R"(}}, "estimator": {"net": {"base_width": 4},
+      "training": {"batch_size": 4, "val_fraction": 0.25}}})");
+  const RunResult estimator =
+      RunCli("nbv estimator --views 12 --epochs 1 --quiet --json --config " +
+             (dir / "estimator.json").string() + " --out " + (dir / "e").string());
+  ASSERT_EQ(estimator.exit_code, 0) << estimator.err;
+  io::WriteFileAtomically(dir / "ae.json", R"({"latent": 8, "base_channels": 4,
+      "training": {"epochs": 1, "batch_size": 4, "val_fraction": 0.25}})");
+  const RunResult ae =
+      RunCli("nbv autoencoder --quiet --json --config " + (dir / "ae.json").string() + " --views " +
+             (dir / "e" / "views").string() + " --out " + (dir / "ae").string());
+  ASSERT_EQ(ae.exit_code, 0) << ae.err;
+  const std::string networks =
+      " --estimator " + (dir / "e" / "estimator").string() + " --encoder " + (dir / "ae").string();
+  io::WriteFileAtomically(dir / "train.json", R"({"env": {)" + world + R"(, "horizon": 6}},
+      "training": {"total_steps": 24, "learning_starts": 12, "eval_every": 24,
+                   "eval_episodes": 1, "checkpoint_every": 12,
+                   "sac": {"hidden": [8], "batch_size": 4}}})");
+  const RunResult train =
+      RunCli("nbv train --quiet --json --config " + (dir / "train.json").string() + networks +
+             " --out " + (dir / "train").string());
+  ASSERT_EQ(train.exit_code, 0) << train.err;
+  const nlohmann::json trained = nlohmann::json::parse(train.out);
+  EXPECT_EQ(trained.at("run").at("steps"), 24);
+  EXPECT_GT(trained.at("env_timing_per_view").at("render_ms").get<double>(), 0.0);
+  EXPECT_TRUE(std::filesystem::exists(dir / "train" / "occ_0" / "returns.png"));
+  // The 1-occluder policy from the 0-occluder one's networks.
+  const RunResult from =
+      RunCli("nbv train --quiet --json --occluders 1 --config " + (dir / "train.json").string() +
+             networks + " --init-from " + (dir / "train" / "occ_0").string() + " --out " +
+             (dir / "train").string());
+  ASSERT_EQ(from.exit_code, 0) << from.err;
+
+  const std::string eval =
+      "nbv eval --quiet --json --occluders 0,1 --episodes 2 --chunk 1 "
+      "--fig-epochs 1 --fig-episodes 2 --workers 2 --train " +
+      (dir / "train").string() + networks + " --out " + (dir / "eval").string();
+  const RunResult table = RunCli(eval);
+  ASSERT_EQ(table.exit_code, 0) << table.err;
+  const nlohmann::json result = nlohmann::json::parse(table.out);
+  EXPECT_EQ(result.at("table_5_1").size(), 8u);  // 4 policies x 2 scenarios
+  for (const nlohmann::json& row : result.at("table_5_1")) {
+    EXPECT_EQ(row.at("episodes"), 2);
+    EXPECT_LE(row.at("ci95_low_rad").get<double>(), row.at("mean_rad").get<double>());
+    EXPECT_GE(row.at("ci95_high_rad").get<double>(), row.at("mean_rad").get<double>());
+  }
+  EXPECT_EQ(result.at("fig_5_7").size(), 1u);
+  EXPECT_TRUE(std::filesystem::exists(dir / "eval" / "table_5_1.md"));
+  EXPECT_TRUE(std::filesystem::exists(dir / "eval" / "fig_5_7.png"));
+  // Rerun: every chunk is on disk, the table is the same.
+  const RunResult again = RunCli(eval);
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_EQ(nlohmann::json::parse(again.out).at("table_5_1"), result.at("table_5_1"));
+
+  const RunResult episode =
+      RunCli("nbv episode --quiet --json --policy learned --seed 3 --frames 4 --train " +
+             (dir / "train").string() + networks + " --out " + (dir / "ep").string() + " --video " +
+             (dir / "ep.avi").string());
+  ASSERT_EQ(episode.exit_code, 0) << episode.err;
+  const nlohmann::json played = nlohmann::json::parse(episode.out);
+  EXPECT_EQ(played.at("views").size(), 7u);  // the start view and 6 steps
+  EXPECT_TRUE(std::filesystem::exists(dir / "ep" / "episode_learned_occ0_seed3.png"));
+  EXPECT_GT(std::filesystem::file_size(dir / "ep.avi"), 0u);
+}
+
+TEST(Cli, NbvAgentCommandsNameBadInput) {
+  testing::TempDir dir;
+  for (const auto& [config, message] : std::vector<std::pair<std::string, std::string>>{
+           {R"({"env": {"reward": {"k_d": -0.5}}})", "k_d"},
+           {R"({"env": {"world": {"horizon": 0}}})", "horizon must be >= 1 step, got 0"},
+           {R"({"policy": {}})", "unknown field \"policy\" (expected env, training)"}}) {
+    io::WriteFileAtomically(dir / "bad.json", config);
+    const RunResult bad = RunCli("nbv train --config " + (dir / "bad.json").string() + " --out " +
+                                 (dir / "t").string());
+    EXPECT_EQ(bad.exit_code, 1) << config;
+    EXPECT_THAT(bad.err, HasSubstr(message));
+    EXPECT_EQ(std::count(bad.err.begin(), bad.err.end(), '\n'), 1) << bad.err;
+  }
+  const RunResult horizon = RunCli("nbv train --horizon 0");
+  EXPECT_NE(horizon.exit_code, 0);
+  EXPECT_THAT(horizon.err, HasSubstr("--horizon"));
+  const RunResult missing =
+      RunCli("nbv eval --train " + (dir / "none").string() + " --out " + (dir / "e").string());
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_THAT(missing.err, HasSubstr("no trained policy for 0 occluder(s)"));
+  EXPECT_EQ(std::count(missing.err.begin(), missing.err.end(), '\n'), 1) << missing.err;
+  const RunResult policy = RunCli("nbv episode --policy spiral --out " + (dir / "p").string());
+  EXPECT_EQ(policy.exit_code, 1);
+  EXPECT_THAT(policy.err, HasSubstr("unknown view policy \"spiral\""));
+  const RunResult no_run =
+      RunCli("nbv episode --train " + (dir / "none").string() + " --out " + (dir / "p").string());
+  EXPECT_EQ(no_run.exit_code, 1);
+  EXPECT_THAT(no_run.err, HasSubstr("no trained policy"));
 }
 
 }  // namespace

@@ -2,4 +2,4 @@
 graspose_test(NAME configs_test SOURCES configs_test.cpp
               DEPS graspose::rigid_ape graspose::rigid_capture graspose::rigid_sim
                    graspose::rigid_augment graspose::rigid_board graspose::rigid_object
-                   graspose::sim graspose::learn graspose::cloth_dataset graspose::cloth_train)
+                   graspose::sim graspose::learn graspose::cloth_dataset graspose::cloth_train graspose::nbv_agent)

@@ -17,6 +17,11 @@
 #include "graspose/learn/network_config.h"
 #include "graspose/learn/torch_setup.h"
 #include "graspose/learn/trainer.h"
+#include "graspose/nbv/agent/nbv_env.h"
+#include "graspose/nbv/agent/nbv_episode.h"
+#include "graspose/nbv/estimator/cube_estimator.h"
+#include "graspose/nbv/estimator/cube_views.h"
+#include "graspose/nbv/estimator/view_autoencoder.h"
 #include "graspose/rigid/ape/ape_config.h"
 #include "graspose/rigid/augment/augment.h"
 #include "graspose/rigid/board/board.h"
@@ -24,6 +29,8 @@
 #include "graspose/rigid/capture/capture.h"
 #include "graspose/rigid/object/object.h"
 #include "graspose/rigid/sim/sim_config.h"
+#include "graspose/rl/pendulum.h"
+#include "graspose/rl/sac_config.h"
 #include "graspose/sim/demo_world.h"
 #include "support/common/error_messages.h"
 
@@ -60,6 +67,15 @@ GRASPOSE_CONFIG_IO(rigid::BoardPoseOptions, rigid::BoardPoseOptionsFromJson);
 GRASPOSE_CONFIG_IO(rigid::ApeLossWeights, rigid::ApeLossWeightsFromJson);
 GRASPOSE_CONFIG_IO(rigid::ApeDataConfig, rigid::ApeDataConfigFromJson);
 GRASPOSE_CONFIG_IO(rigid::ApeTrainConfig, rigid::ApeTrainConfigFromJson);
+GRASPOSE_CONFIG_IO(rl::SacConfig, rl::SacConfigFromJson);
+GRASPOSE_CONFIG_IO(rl::SacTrainingConfig, rl::SacTrainingConfigFromJson);
+GRASPOSE_CONFIG_IO(rl::PendulumConfig, rl::PendulumConfigFromJson);
+GRASPOSE_CONFIG_IO(nbv::ArmWorldConfig, nbv::ArmWorldConfigFromJson);
+GRASPOSE_CONFIG_IO(nbv::RewardConfig, nbv::RewardConfigFromJson);
+GRASPOSE_CONFIG_IO(nbv::CubeViewsConfig, nbv::CubeViewsConfigFromJson);
+GRASPOSE_CONFIG_IO(nbv::CubeEstimatorConfig, nbv::CubeEstimatorConfigFromJson);
+GRASPOSE_CONFIG_IO(nbv::ViewAutoencoderConfig, nbv::ViewAutoencoderConfigFromJson);
+GRASPOSE_CONFIG_IO(nbv::NbvEnvConfig, nbv::NbvEnvConfigFromJson);
 
 // Configs read and written by the archives alone (io/config_archive.h).
 #define GRASPOSE_ARCHIVE_CONFIG_IO(Type)                              \
@@ -75,6 +91,7 @@ GRASPOSE_CONFIG_IO(rigid::ApeTrainConfig, rigid::ApeTrainConfigFromJson);
 GRASPOSE_ARCHIVE_CONFIG_IO(cloth::ClothDatasetConfig);
 GRASPOSE_ARCHIVE_CONFIG_IO(cloth::EdgeModelConfig);
 GRASPOSE_ARCHIVE_CONFIG_IO(cloth::EdgeTrainConfig);
+GRASPOSE_ARCHIVE_CONFIG_IO(nbv::BaselineConfig);
 
 template <>
 struct Io<rigid::ApeNetworkConfig> {
@@ -121,7 +138,9 @@ using AllConfigs = ::testing::Types<
     rigid::AugmentConfig, rigid::SimCaptureConfig, rigid::CaptureConfig, rigid::DetectionOptions,
     rigid::BoardPoseOptions, rigid::ApeLossWeights, rigid::ApeDataConfig, rigid::ApeNetworkConfig,
     rigid::ApeTrainConfig, rigid::BoardConfig, rigid::ObjectConfig, cloth::ClothDatasetConfig,
-    cloth::EdgeModelConfig, cloth::EdgeTrainConfig>;
+    cloth::EdgeModelConfig, cloth::EdgeTrainConfig, rl::SacConfig, rl::SacTrainingConfig,
+    rl::PendulumConfig, nbv::ArmWorldConfig, nbv::RewardConfig, nbv::CubeViewsConfig,
+    nbv::CubeEstimatorConfig, nbv::ViewAutoencoderConfig, nbv::NbvEnvConfig, nbv::BaselineConfig>;
 TYPED_TEST_SUITE(Configs, AllConfigs);
 
 TYPED_TEST(Configs, WritingAndReadingBackGivesTheSameConfig) {

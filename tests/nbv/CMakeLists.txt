@@ -4,3 +4,4 @@ graspose_test(NAME nbv_reward_test SOURCES reward/reward_test.cpp DEPS graspose:
 graspose_test(NAME nbv_policy_test SOURCES policy/baselines_test.cpp DEPS graspose::nbv_policy)
 graspose_test(NAME nbv_estimator_test SOURCES estimator/cube_estimator_test.cpp
               DEPS graspose::nbv_estimator)
+graspose_test(NAME nbv_agent_test SOURCES agent/nbv_agent_test.cpp DEPS graspose::nbv_agent)

@@ -143,5 +143,39 @@ TEST(SacTrainer, ACheckpointOfAnotherEnvironmentOrSizeOrNoneIsNamed) {
               HasSubstr("was trained on environment \"pendulum\""));
 }
 
+TEST(SacTrainer, AFreshRunStartsFromAnotherRunsNetworksButNotAResumedOne) {
+  at::set_num_threads(1);
+  core::ClearInterrupt();
+  TempDir temp;
+  core::ProgressOptions quiet;
+  quiet.quiet = true;
+  SacTrainingConfig config = TinyRun();
+  config.total_steps = 120;
+  PendulumEnv env(ShortPendulum()), eval_env(ShortPendulum());
+  TrainSac(config, env, eval_env, temp / "first", quiet);
+  const SacAgent first = LoadSacAgent(temp / "first", env);
+  // Another seed, no updates (learning_starts = total_steps): the networks stay the first's.
+  SacTrainingConfig second = config;
+  second.seed = 9;
+  second.learning_starts = second.total_steps;
+  TrainSac(second, env, eval_env, temp / "second", quiet, temp / "first");
+  const std::vector<torch::Tensor> expected = Parameters(first);
+  const std::vector<torch::Tensor> started = Parameters(LoadSacAgent(temp / "second", env));
+  ASSERT_EQ(started.size(), expected.size());
+  for (size_t i = 0; i < expected.size(); ++i) EXPECT_TRUE(torch::equal(started[i], expected[i]));
+  // Without it the same seed gives other networks.
+  TrainSac(second, env, eval_env, temp / "scratch", quiet);
+  EXPECT_FALSE(
+      torch::equal(Parameters(LoadSacAgent(temp / "scratch", env)).front(), expected.front()));
+  // An initial policy of another environment is named.
+  TwoActionEnv a, b;
+  try {
+    TrainSac(second, a, b, temp / "other", quiet, temp / "first");
+    ADD_FAILURE() << "no error";
+  } catch (const std::runtime_error& error) {
+    EXPECT_THAT(error.what(), HasSubstr("was trained on environment \"pendulum\", not \"other\""));
+  }
+}
+
 }  // namespace
 }  // namespace graspose::rl

@@ -27,6 +27,7 @@
 #include "graspose/nbv/estimator/cube_views.h"
 #include "graspose/nbv/estimator/view_autoencoder.h"
 #include "graspose/nbv/world/arm_world.h"
+#include "nbv_commands.h"
 
 namespace graspose::app {
 namespace {
@@ -221,13 +222,8 @@ struct EstimatorOptions {
 CommandResult RunEstimator(const EstimatorOptions& settings, const GlobalOptions& options) {
   nbv::CubeViewsConfig views;
   nbv::CubeEstimatorConfig estimator;
-  if (!settings.config.empty()) {
-    const nlohmann::json file = io::ReadJsonFile(settings.config);
-    for (const auto& item : file.items()) {
-      GRASPOSE_CHECK_ARG(item.key() == "views" || item.key() == "estimator",
-                         settings.config << ": unknown field " << core::Quote(item.key())
-                                         << " (expected views, estimator)");
-    }
+  {
+    const nlohmann::json file = ReadConfigSections(settings.config, {"views", "estimator"});
     if (file.contains("views")) {
       views = io::ReadConfig<nbv::CubeViewsConfig>(file.at("views"), settings.config + ", views");
     }
@@ -303,7 +299,7 @@ CommandResult RunAutoencoder(const AutoencoderOptions& settings, const GlobalOpt
        << summary.stop_reason << ")\n"
        << "  held-out reconstruction RMSE " << core::Fixed(summary.best_val_rmse, 1)
        << " grey levels (predicting the mean image: " << core::Fixed(summary.mean_image_rmse, 1)
-       << ")\n"
+       << "); on the objects' pixels " << core::Fixed(summary.best_val_rmse_object, 1) << "\n"
        << "  reconstructions: " << (fs::path(settings.out) / "reconstructions.png").string()
        << "\n";
   result.text = text.str();
@@ -322,9 +318,8 @@ Command RegisterNbvCommand(CLI::App& parent, GlobalOptions& options) {
   command.app->footer(
       "Example:\n"
       "  graspose nbv world --seed 3 --occluders 2 --out out/nbv/world\n"
-      "Commands: world, estimator, autoencoder. Options of every command: --json, --quiet, "
-      "--threads, "
-      "--log-level.");
+      "Commands: world, estimator, autoencoder, train, eval, episode, demo. Options of every\n"
+      "command: --json, --quiet, --threads, --log-level.");
   auto* settings = new WorldOptions();  // Lives as long as the process.
   CLI::App* world = command.app->add_subcommand(
       "world",
@@ -395,11 +390,17 @@ Command RegisterNbvCommand(CLI::App& parent, GlobalOptions& options) {
       ->check(IntRange(2, 1024));
   AddGlobalFlags(*autoencoder, options);
   DescribeThreads(*autoencoder, "libtorch threads for training (0: one per core)");
+  auto* subcommands = new std::vector<NbvSubcommand>();  // Lives as long as the process.
+  RegisterNbvAgentCommands(*command.app, options, subcommands);
+  RegisterNbvDemoCommand(*command.app, options, subcommands);
   AddGlobalFlags(*command.app, options);
   command.run = [settings, world, estimator_settings, estimator, ae_settings, autoencoder,
-                 &options] {
+                 subcommands, &options] {
     if (estimator->parsed()) return RunEstimator(*estimator_settings, options);
     if (autoencoder->parsed()) return RunAutoencoder(*ae_settings, options);
+    for (const NbvSubcommand& subcommand : *subcommands) {
+      if (subcommand.app->parsed()) return subcommand.run();
+    }
     GRASPOSE_CHECK_INTERNAL(world->parsed(), "nbv: no subcommand ran");
     return RunWorld(*settings, options);
   };

@@ -171,36 +171,8 @@ CommandResult RunPendulum(const PendulumOptions& settings, const GlobalOptions& 
 
   // Each seed's training curves: returns, and the critic loss with the temperature (log axis).
   for (int i = 0; i < seeds; ++i) {
-    const fs::path dir = fs::path(settings.out) / ("seed_" + std::to_string(settings.seeds[i]));
-    const std::vector<learn::MetricsEntry> log = learn::ReadMetricsLog(dir / "metrics.jsonl");
-    learn::TrainingCurveOptions returns_plot;
-    returns_plot.title =
-        "SAC on Pendulum-v1, seed " + std::to_string(settings.seeds[i]) + ": returns";
-    returns_plot.x_label = "environment steps";
-    // Only the keys the log has: a run stopped before its first evaluation or update has none.
-    const auto present = [&](std::vector<std::string> keys) {
-      keys.erase(std::remove_if(keys.begin(), keys.end(),
-                                [&](const std::string& key) {
-                                  return std::none_of(log.begin(), log.end(),
-                                                      [&](const learn::MetricsEntry& entry) {
-                                                        return entry.values.count(key) > 0;
-                                                      });
-                                }),
-                 keys.end());
-      return keys;
-    };
-    const std::vector<std::string> returns = present({"episode_return", "eval_return_mean"});
-    if (!returns.empty()) {
-      learn::WriteTrainingCurvePng(log, dir / "returns.png", returns, returns_plot);
-    }
-    const std::vector<std::string> losses = present({"critic_loss", "temperature"});
-    if (!losses.empty()) {
-      learn::TrainingCurveOptions losses_plot = returns_plot;
-      losses_plot.title = "SAC on Pendulum-v1, seed " + std::to_string(settings.seeds[i]) +
-                          ": critic loss and temperature";
-      losses_plot.log_scale = true;
-      learn::WriteTrainingCurvePng(log, dir / "losses.png", losses, losses_plot);
-    }
+    rl::WriteSacCurves(fs::path(settings.out) / ("seed_" + std::to_string(settings.seeds[i])),
+                       "SAC on Pendulum-v1, seed " + std::to_string(settings.seeds[i]));
   }
 
   CommandResult result;

@@ -81,12 +81,22 @@ std::vector<double> EvaluatePolicy(const SacAgent& agent, Env& env, int episodes
                                    bool stochastic = false, uint64_t seed = 0);
 
 /// Trains on `env`, evaluating on `eval_env` (a second instance of the same environment), in
-/// `dir` (created; a checkpoint there is resumed from). The caller freezes the config in the
+/// `dir` (created; a checkpoint there is resumed from). A fresh run starts from the networks
+/// (actor, critics, targets, temperature; not the optimizers or the buffer) of
+/// `initial_policy` when given (a run folder or a model folder: thesis 5.2.2 trains the
+/// occluded scenarios from the unoccluded policy). The caller freezes the config in the
 /// folder (io::OpenRunFolder). Throws std::invalid_argument for an invalid config or
-/// environments whose specs differ; std::runtime_error naming the file for a checkpoint
-/// that does not fit (another environment, observation or action size).
+/// environments whose specs differ; std::runtime_error naming the file for a checkpoint or
+/// initial policy that does not fit (another environment, observation or action size).
 SacTrainingResult TrainSac(const SacTrainingConfig& config, Env& env, Env& eval_env,
-                           const std::filesystem::path& dir, const core::ProgressOptions& progress);
+                           const std::filesystem::path& dir, const core::ProgressOptions& progress,
+                           const std::filesystem::path& initial_policy = {});
+
+/// Plots a run folder's metrics.jsonl: returns.png (training episode returns and the
+/// evaluations' mean) and losses.png (critic loss and temperature, log axis), titled
+/// "`title`: returns" and "`title`: critic loss and temperature". Keys the log lacks (a run
+/// stopped before its first update) are left out; nothing is drawn for an empty log.
+void WriteSacCurves(const std::filesystem::path& dir, const std::string& title);
 
 /// Loads the policy of a run folder's checkpoint (or a model folder) for `env`. Throws
 /// std::runtime_error naming the folder when it is missing or was trained on another

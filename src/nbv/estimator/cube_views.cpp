@@ -54,17 +54,12 @@ bool MakeView(const CubeViewsConfig& config, int index, ArmWorld& world, CubeVie
     } while (jitter.norm() > 1.0);
     const Eigen::Vector3d aim = scenario.X_WO.translation() + config.aim_jitter_m * jitter;
     world.Reset(scenario);
-    const auto [q, reached] = world.SolveIk(ViewPose(around.translation(), aim), 300);
-    if (!reached) {
+    const ArmWorld::Placement placement = world.PlaceTool(ViewPose(around.translation(), aim));
+    if (placement == ArmWorld::Placement::kUnreachable) {
       ++summary->unreachable;
       continue;
     }
-    world.SetJoints(q);
-    bool penetrating = false;
-    for (const sim::Contact& contact : world.ArmContacts()) {
-      penetrating = penetrating || contact.distance_m < 0.0;
-    }
-    if (penetrating) {
+    if (placement == ArmWorld::Placement::kColliding) {
       ++summary->colliding;
       continue;
     }

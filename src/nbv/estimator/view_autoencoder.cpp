@@ -35,6 +35,22 @@ namespace fs = std::filesystem;
 
 // The normalisation of learn::ImagesToTensor: one grey level is 1 / (255 * 0.25) in it.
 constexpr double kGreyLevel = 1.0 / (255.0 * 0.25);
+// A pixel counts fully as an object's when it lies this far from the mean image (normalised:
+// 0.5 is 32 grey levels, mean over the channels).
+constexpr double kObjectDeviation = 0.5;
+
+// Per-pixel weights [B, 1, H, W] of the loss: 1 + object_weight * min(1, |x - mean| / 0.5).
+torch::Tensor PixelWeights(const torch::Tensor& images, const torch::Tensor& mean,
+                           double object_weight) {
+  const torch::Tensor deviation = (images - mean).abs().mean(1, /*keepdim=*/true);
+  return 1.0 + object_weight * (deviation / kObjectDeviation).clamp_max(1.0);
+}
+
+// The weighted mean squared error of a batch, and its sum of weights.
+torch::Tensor WeightedError(const torch::Tensor& output, const torch::Tensor& images,
+                            const torch::Tensor& weights) {
+  return ((output - images).pow(2) * weights).sum() / (weights.sum() * images.size(1));
+}
 
 class AutoencoderImpl : public torch::nn::Module {
  public:
@@ -101,12 +117,13 @@ std::vector<cv::Mat> ToImages(const torch::Tensor& normalised) {
 class AutoencoderTask : public learn::TrainingTask {
  public:
   AutoencoderTask(const ViewAutoencoderConfig& config, const std::vector<CubeView>& train,
-                  const std::vector<CubeView>& val, Autoencoder net, fs::path out_dir,
-                  int64_t steps_per_epoch)
+                  const std::vector<CubeView>& val, Autoencoder net, torch::Tensor mean,
+                  fs::path out_dir, int64_t steps_per_epoch)
       : config_(config),
         train_(train),
         val_(val),
         net_(std::move(net)),
+        mean_(std::move(mean)),
         out_dir_(std::move(out_dir)),
         steps_per_epoch_(steps_per_epoch) {}
 
@@ -116,7 +133,8 @@ class AutoencoderTask : public learn::TrainingTask {
         internal::ViewImages(train_, internal::BatchIndices(config_.training, step, train_.size()));
     learn::TrainingStepLosses out;
     out.data_time_s = core::SecondsSince(start);
-    out.loss = (net_->forward(images) - images).pow(2).mean();
+    out.loss = WeightedError(net_->forward(images), images,
+                             PixelWeights(images, mean_, config_.object_weight));
     out.values = {{"loss", out.loss.item<double>()}};
     return out;
   }
@@ -124,24 +142,37 @@ class AutoencoderTask : public learn::TrainingTask {
   std::map<std::string, double> Validate(int64_t /*step*/) override {
     torch::NoGradGuard no_grad;
     net_->eval();
-    double sum = 0.0;
+    double weighted = 0.0, plain = 0.0, object = 0.0, object_pixels = 0.0;
     for (size_t first = 0; first < val_.size(); first += 256) {
       const std::vector<int64_t> indices =
           internal::AllIndices(first, std::min(val_.size(), first + 256));
       const torch::Tensor images = internal::ViewImages(val_, indices);
-      sum += (net_->forward(images) - images).pow(2).mean().item<double>() *
-             static_cast<double>(indices.size());
+      const torch::Tensor output = net_->forward(images);
+      const torch::Tensor weights = PixelWeights(images, mean_, config_.object_weight);
+      const double count = static_cast<double>(indices.size());
+      weighted += WeightedError(output, images, weights).item<double>() * count;
+      const torch::Tensor squared = (output - images).pow(2).mean(1, /*keepdim=*/true);
+      plain += squared.mean().item<double>() * count;
+      // The objects' pixels: at least half of the full deviation from the mean image.
+      const torch::Tensor objects = (PixelWeights(images, mean_, 1.0) >= 1.5).to(torch::kFloat);
+      object += (squared * objects).sum().item<double>();
+      object_pixels += objects.sum().item<double>();
     }
     net_->train();
-    const double mse = sum / static_cast<double>(val_.size());
-    return {{"val_loss", mse}, {"val_rmse_grey", std::sqrt(mse) / kGreyLevel}};
+    const double views = static_cast<double>(val_.size());
+    const double mse = plain / views;
+    return {{"val_loss", weighted / views},
+            {"val_rmse_grey", std::sqrt(mse) / kGreyLevel},
+            {"val_rmse_object_grey",
+             object_pixels > 0.0 ? std::sqrt(object / object_pixels) / kGreyLevel : 0.0}};
   }
 
   void OnImprovement(int64_t step, const std::map<std::string, double>& metrics) override {
     learn::CheckpointManifest manifest = Manifest();
     manifest.step = step;
     manifest.epoch = EpochOf(step);
-    manifest.metrics = {{"val_rmse_grey", metrics.at("val_rmse_grey")}};
+    manifest.metrics = {{"val_rmse_grey", metrics.at("val_rmse_grey")},
+                        {"val_rmse_object_grey", metrics.at("val_rmse_object_grey")}};
     learn::SaveCheckpoint(out_dir_ / "model", *net_, nullptr, manifest);
   }
 
@@ -157,6 +188,7 @@ class AutoencoderTask : public learn::TrainingTask {
   const std::vector<CubeView>& train_;
   const std::vector<CubeView>& val_;
   Autoencoder net_;
+  torch::Tensor mean_;
   fs::path out_dir_;
   int64_t steps_per_epoch_;
 };
@@ -169,6 +201,8 @@ void ViewAutoencoderConfig::ValidateOrThrow() const {
   GRASPOSE_CHECK_ARG(base_channels >= 4 && base_channels <= 256,
                      "autoencoder base_channels must be in [4, 256], got " << base_channels);
   GRASPOSE_CHECK_ARG(image_px == 64, "autoencoder image_px must be 64, got " << image_px);
+  GRASPOSE_CHECK_ARG(std::isfinite(object_weight) && object_weight >= 0.0 && object_weight <= 100.0,
+                     "autoencoder object_weight must be in [0, 100], got " << object_weight);
   training.ValidateOrThrow("autoencoder");
 }
 
@@ -177,6 +211,7 @@ void Serialize(Archive& a, ViewAutoencoderConfig& c) {
   a.Field("latent", c.latent);
   a.Field("base_channels", c.base_channels);
   a.Field("image_px", c.image_px);
+  a.Field("object_weight", c.object_weight);
   a.Object("training", c.training);
 }
 GRASPOSE_INSTANTIATE_SERIALIZE(ViewAutoencoderConfig);
@@ -195,6 +230,7 @@ nlohmann::json ToJson(const ViewAutoencoderSummary& summary) {
           {"train_views", summary.train_views},
           {"val_views", summary.val_views},
           {"best_val_rmse_grey", summary.best_val_rmse},
+          {"best_val_rmse_object_grey", summary.best_val_rmse_object},
           {"mean_image_rmse_grey", summary.mean_image_rmse}};
 }
 
@@ -215,10 +251,10 @@ ViewAutoencoderSummary TrainViewAutoencoder(const ViewAutoencoderConfig& config,
   ViewAutoencoderSummary summary;
   summary.train_views = static_cast<int>(views.size());
   summary.val_views = static_cast<int>(val.size());
+  torch::Tensor mean = torch::zeros({3, config.image_px, config.image_px});
   {
     // The baseline: every held-out view predicted as the training views' mean image.
     torch::NoGradGuard no_grad;
-    torch::Tensor mean = torch::zeros({3, config.image_px, config.image_px});
     for (size_t first = 0; first < views.size(); first += 512) {
       mean += internal::ViewImages(views,
                                    internal::AllIndices(first, std::min(views.size(), first + 512)))
@@ -242,18 +278,22 @@ ViewAutoencoderSummary TrainViewAutoencoder(const ViewAutoencoderConfig& config,
   learn::TrainingLoop loop(loop_config, *net, optimizer, out_dir / "checkpoint",
                            out_dir / "metrics.jsonl");
   if (learn::CheckpointExists(out_dir / "checkpoint")) loop.Resume();
-  AutoencoderTask task(config, views, val, net, out_dir, steps_per_epoch);
+  AutoencoderTask task(config, views, val, net, mean.unsqueeze(0), out_dir, steps_per_epoch);
   const learn::TrainingLoopResult run = loop.Run(task, progress);
   summary.steps = run.steps;
   summary.stop_reason = run.stop_reason;
   summary.seconds = run.train_time_s;
-  summary.best_val_rmse = std::numeric_limits<double>::infinity();
+  // The best model's figures (the loop keeps the lowest weighted val_loss).
+  double best_loss = std::numeric_limits<double>::infinity();
   for (const learn::MetricsEntry& entry : loop.log_entries()) {
-    if (entry.values.count("val_rmse_grey")) {
-      summary.best_val_rmse = std::min(summary.best_val_rmse, entry.values.at("val_rmse_grey"));
+    if (entry.values.count("val_loss") && entry.values.at("val_loss") < best_loss) {
+      best_loss = entry.values.at("val_loss");
+      summary.best_val_rmse = entry.values.at("val_rmse_grey");
+      summary.best_val_rmse_object = entry.values.count("val_rmse_object_grey")
+                                         ? entry.values.at("val_rmse_object_grey")
+                                         : 0.0;
     }
   }
-  if (!std::isfinite(summary.best_val_rmse)) summary.best_val_rmse = 0.0;
 
   // Eight held-out views above their reconstructions by the best model.
   const std::unique_ptr<ViewEncoder> best = ViewEncoder::Load(out_dir);
@@ -261,12 +301,14 @@ ViewAutoencoderSummary TrainViewAutoencoder(const ViewAutoencoderConfig& config,
   for (size_t i = 0; i < std::min<size_t>(8, val.size()); ++i) originals.push_back(val[i].image);
   std::vector<cv::Mat> tiles = originals;
   for (cv::Mat& image : best->Reconstruct(originals)) tiles.push_back(image);
-  io::WriteImage(out_dir / "reconstructions.png",
-                 io::TileFilmstrip(tiles, static_cast<int>(originals.size()), 128,
-                                   "held-out views (top) and their reconstructions, RMSE " +
-                                       core::Fixed(summary.best_val_rmse, 1) + " grey levels"));
+  io::WriteImage(
+      out_dir / "reconstructions.png",
+      io::TileFilmstrip(tiles, static_cast<int>(originals.size()), 128,
+                        "held-out views (top) and their reconstructions, RMSE " +
+                            core::Fixed(summary.best_val_rmse, 1) + " grey levels (" +
+                            core::Fixed(summary.best_val_rmse_object, 1) + " on the objects)"));
   learn::TrainingCurveOptions curve;
-  curve.title = "nbv view autoencoder: reconstruction MSE (normalised)";
+  curve.title = "nbv view autoencoder: object-weighted reconstruction MSE (normalised)";
   curve.log_scale = true;
   try {
     learn::WriteTrainingCurvePng(loop.log_entries(), out_dir / "curve.png", {"loss", "val_loss"},

@@ -430,6 +430,20 @@ void ArmWorld::SetJoints(const Vector6d& q) {
   joint_velocities_.setZero();
 }
 
+ArmWorld::Placement ArmWorld::PlaceTool(const geometry::RigidTransform& X_WT_goal, int iterations) {
+  const auto [q, reached] = SolveIk(X_WT_goal, iterations);
+  if (!reached) return Placement::kUnreachable;
+  const Vector6d before = joint_positions();
+  SetJoints(q);
+  for (const sim::Contact& contact : ArmContacts()) {
+    if (contact.distance_m < 0.0) {
+      SetJoints(before);
+      return Placement::kColliding;
+    }
+  }
+  return Placement::kPlaced;
+}
+
 Vector6d ArmWorld::joint_positions() const {
   Vector6d q;
   for (size_t j = 0; j < kArmJoints.size(); ++j) {

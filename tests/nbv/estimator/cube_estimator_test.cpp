@@ -102,9 +102,9 @@ TEST(CubeEstimator, TrainsKeepsEveryEpochAndLoadsForEstimates) {
       estimator->EstimateRotations({views[0].image, views[1].image});
   ASSERT_EQ(rotations.size(), 2u);
   EXPECT_TRUE(geometry::IsRotation(rotations[0], 1e-5));
-  const camera::PinholeCamera camera(camera::Intrinsics{32, 32, 30.0, 30.0, 15.5, 15.5});
+  const camera::PinholeCamera camera(camera::Intrinsics{32, 32, 30.0, 30.0, 15.5, 15.5, {}});
   EXPECT_EQ(estimator->Estimate(views[0].image, camera).size(), 1u);
-  const camera::PinholeCamera wrong(camera::Intrinsics{40, 32, 30.0, 30.0, 19.5, 15.5});
+  const camera::PinholeCamera wrong(camera::Intrinsics{40, 32, 30.0, 30.0, 19.5, 15.5, {}});
   EXPECT_THROW(estimator->Estimate(views[0].image, wrong), std::invalid_argument);
   // The epoch folder loads as well; a folder without a model does not.
   EXPECT_NO_THROW(CubePoseEstimator::Load(temp / "estimator" / "epochs" / "epoch_2"));

@@ -3,12 +3,16 @@
 //
 // Encoder: four stride-2 4x4 convolutions (ReLU; channels base, 2 base, 4 base, 8 base) from
 // the 64 x 64 RGB image to 4 x 4, then a linear layer to `latent` values. Decoder: the mirror
-// (a linear layer, four stride-2 transposed convolutions), linear output. Loss: the mean
-// squared error in the input's normalisation (learn/image_tensor.h: (v / 255 - 0.5) / 0.25);
-// reported as the RMSE in grey levels (0-255). Trained with the shared TrainingLoop on a cube
-// view set (cube_views.h), the last val_fraction of it held out.
-// Folder: checkpoint/, metrics.jsonl, model/ (the best), reconstructions.png (8 held-out views
-// above their reconstructions), autoencoder_config.json (frozen), curve.png.
+// (a linear layer, four stride-2 transposed convolutions), linear output. Loss: the squared
+// error in the input's normalisation (learn/image_tensor.h: (v / 255 - 0.5) / 0.25), each pixel
+// weighted 1 + object_weight * min(1, d / 0.5), d its mean absolute deviation from the
+// training views' mean image (0.5 is 32 grey levels): the table, which every view shows, weighs
+// 1, the cube and the occluders up to 1 + object_weight, so that a small red face is not
+// averaged away (unweighted, the reconstructions lost it). Reported as the plain RMSE in grey
+// levels (0-255) and the RMSE on the objects' pixels (d >= 0.25). Trained with the shared
+// TrainingLoop on a cube view set (cube_views.h), the last val_fraction of it held out. Folder:
+// checkpoint/, metrics.jsonl, model/ (the best), reconstructions.png (8 held-out views above their
+// reconstructions), autoencoder_config.json (frozen), curve.png.
 #pragma once
 
 #include <cstdint>
@@ -35,6 +39,9 @@ struct ViewAutoencoderConfig {
   int base_channels = 16;
   /// Input side (px): 64 (four stride-2 layers to 4 x 4).
   int image_px = 64;
+  /// Extra weight of the pixels that differ from the mean image (see the file comment), in
+  /// [0, 100]; 0 is the plain mean squared error. Default 8.
+  double object_weight = 8.0;
   /// Epochs (default 20), batches, schedule, held-out share, seed.
   ViewTrainingConfig training = [] {
     ViewTrainingConfig config;
@@ -61,6 +68,8 @@ struct ViewAutoencoderSummary {
   /// view as the training views' mean image (the baseline an encoder must beat).
   double best_val_rmse = 0.0;
   double mean_image_rmse = 0.0;
+  /// The best model's held-out RMSE on the objects' pixels (grey levels).
+  double best_val_rmse_object = 0.0;
 };
 nlohmann::json ToJson(const ViewAutoencoderSummary& summary);
 

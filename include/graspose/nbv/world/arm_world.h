@@ -198,6 +198,14 @@ class ArmWorld {
   std::pair<Eigen::Matrix<double, 6, 1>, bool> SolveIk(const geometry::RigidTransform& X_WT_goal,
                                                        int iterations = 200);
 
+  /// How PlaceTool fared.
+  enum class Placement { kPlaced, kUnreachable, kColliding };
+  /// Puts the tool at `X_WT_goal` directly (views set up without stepping: the view sets and
+  /// the baselines): SolveIk from the current joints, then the joints set (zero velocities)
+  /// unless the pose is not reached (kUnreachable) or the arm would penetrate something there
+  /// (kColliding); in both cases the arm stays where it was.
+  Placement PlaceTool(const geometry::RigidTransform& X_WT_goal, int iterations = 300);
+
   /// The episode's objects and steps taken.
   const NbvScenario& scenario() const { return scenario_; }
   int steps() const { return steps_; }
