@@ -12,7 +12,7 @@
 #  - nbv (`graspose nbv demo`): render the cube's views, train the pose estimator and the
 #    state's autoencoder, train the next-best-view policies with SAC (0 occluders, then 1 and 2
 #    from its networks) and evaluate the thesis's Table 5.1 and Fig. 5.7; outputs under
-#    OUT/nbv (about 50 minutes on 2 cores; GRASPOSE_NBV_ARGS=--quick for about 15).
+#    OUT/nbv (about 45 minutes on 2 cores; GRASPOSE_NBV_ARGS=--quick for about 15).
 # Usage: scripts/demo.sh [rigid|cloth|nbv|all] [OUT]     (default: all, out/demo)
 #   GRASPOSE_DEMO_OBJECTS=drill scripts/demo.sh rigid   one object only
 #   GRASPOSE_DEMO_ARGS="--frames 120 --steps 200"       any other `graspose demo` options

@@ -39,18 +39,17 @@ struct DemoBudget {
   std::vector<int> fig_epochs = {1, 2, 3, 5, 10, 15, 20, 25};
 };
 
-// The full demo: about 50 minutes on 2 cores (docs/BENCHMARKS.md "Next best view"); --quick
-// about 15: fewer views and epochs, a fifth of the policy steps, fewer episodes.
+// The full demo: about 45 minutes on 2 cores (docs/BENCHMARKS.md "Next best view"); --quick
+// about 15: the same estimator and autoencoder (they take 3 minutes and the policy is only as
+// good as the estimator: with 1,500 views and 10 epochs it read 44 deg, and the quick policies
+// hardly beat top-down), under a third of the policy steps, a quarter of the episodes.
 DemoBudget QuickBudget() {
   DemoBudget budget;
-  budget.views = 1500;
-  budget.estimator_epochs = 10;
-  budget.autoencoder_epochs = 10;
   budget.unoccluded_steps = 30000;
   budget.occluded_steps = 15000;
   budget.episodes = 50;
   budget.fig_episodes = 20;
-  budget.fig_epochs = {1, 3, 10};
+  budget.fig_epochs = {1, 5, 25};
   return budget;
 }
 
@@ -199,14 +198,14 @@ void RegisterNbvDemoCommand(CLI::App& nbv, GlobalOptions& options,
       "1 and 2 occluders (the occluded ones from the unoccluded), Table 5.1 and Fig. 5.7");
   demo->footer(
       "Example:\n"
-      "  graspose nbv demo --out out/nbv/demo           (about 50 min on 2 cores)\n"
+      "  graspose nbv demo --out out/nbv/demo           (about 45 min on 2 cores)\n"
       "  graspose nbv demo --quick --out out/nbv/quick  (about 15 min)\n"
       "Output: views/, estimator/, autoencoder/, train/occ_N/ (returns.png, losses.png),\n"
       "eval/ (table_5_1.md, fig_5_7.png, nbv_eval.json), demo_report.json. Every stage\n"
       "resumes: rerun the same command after an interruption.");
   demo->add_option("--out", settings->out, "Output folder")->capture_default_str();
   demo->add_flag("--quick", settings->quick,
-                 "The short budget: fewer views, epochs, policy steps and episodes");
+                 "The short budget (about 15 min): fewer policy steps and episodes");
   AddGlobalFlags(*demo, options);
   DescribeThreads(*demo,
                   "libtorch threads for the estimator and autoencoder (0: one per core); the "

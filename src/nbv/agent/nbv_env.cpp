@@ -1,5 +1,6 @@
 #include "graspose/nbv/agent/nbv_env.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -30,6 +31,8 @@ nlohmann::json MatrixJson(const Eigen::Matrix3d& R) {
 void NbvEnvConfig::ValidateOrThrow() const {
   world.ValidateOrThrow();
   reward.ValidateOrThrow();
+  GRASPOSE_CHECK_ARG(reward_estimates >= 1 && reward_estimates <= 100,
+                     "nbv env reward_estimates must be in [1, 100], got " << reward_estimates);
 }
 
 template <typename Archive>
@@ -37,6 +40,7 @@ void Serialize(Archive& a, NbvEnvConfig& c) {
   a.Object("world", c.world);
   a.Object("reward", c.reward);
   a.Field("observe_estimate", c.observe_estimate);
+  a.Field("reward_estimates", c.reward_estimates);
 }
 GRASPOSE_INSTANTIATE_SERIALIZE(NbvEnvConfig);
 
@@ -50,6 +54,7 @@ nlohmann::json ToJson(const NbvViewRecord& record) {
   return {{"step", record.step},
           {"R_WO_estimate", MatrixJson(record.R_WO_estimate)},
           {"error_deg", core::Degrees(record.error_rad)},
+          {"reward_error_deg", core::Degrees(record.reward_error_rad)},
           {"visible_fraction", record.visibility.fraction},
           {"red_fraction", record.visibility.red_fraction},
           {"reward", record.reward.total},
@@ -82,7 +87,8 @@ NbvEnv::NbvEnv(const NbvEnvConfig& config, std::shared_ptr<CubePoseEstimator> es
 }
 
 rl::BoxSpec NbvEnv::observation_spec() const {
-  const int size = encoder_->latent() + 12 + (config_.observe_estimate ? kEstimateValues : 0) + 1;
+  const int size = encoder_->latent() + 12 + (config_.observe_estimate ? kEstimateValues : 0) +
+                   (config_.reward_estimates > 1 ? kEstimateValues : 0) + 1;
   const float inf = std::numeric_limits<float>::infinity();
   return {std::vector<float>(static_cast<size_t>(size), -inf),
           std::vector<float>(static_cast<size_t>(size), inf)};
@@ -158,12 +164,25 @@ std::vector<float> NbvEnv::Observe(const ArmStep* step) {
   record.step = static_cast<int>(views_.size());
   record.R_WO_estimate = view.X_WC.rotation() * R_CO_estimate;
   record.error_rad = CubeRotationError(R_CO_estimate, R_CO_true);
+  record.reward_error_rad = record.error_rad;
+  Eigen::Matrix3d R_WO_mean = record.R_WO_estimate;
+  if (config_.reward_estimates > 1) {
+    std::vector<Eigen::Matrix3d> estimates;
+    const size_t earlier =
+        std::min(views_.size(), static_cast<size_t>(config_.reward_estimates - 1));
+    for (size_t i = views_.size() - earlier; i < views_.size(); ++i) {
+      estimates.push_back(views_[i].R_WO_estimate);
+    }
+    estimates.push_back(record.R_WO_estimate);
+    R_WO_mean = LastEstimatesMean(estimates, config_.reward_estimates);
+    record.reward_error_rad = CubeRotationError(R_WO_mean, scenario.X_WO.rotation());
+  }
   record.visibility = MeasureVisibility(scenario, view, image.depth_m, config_.reward);
   record.camera_W = view.X_WC.translation();
   if (step != nullptr) {
     record.collided = step->collided;
     record.near_objects = static_cast<int>(step->contacts.size());
-    record.reward = CombineReward(record.error_rad, record.visibility.fraction,
+    record.reward = CombineReward(record.reward_error_rad, record.visibility.fraction,
                                   views_.back().visibility.fraction,
                                   ProximityPenalty(world_, *step, config_.reward), config_.reward);
   } else {
@@ -182,11 +201,13 @@ std::vector<float> NbvEnv::Observe(const ArmStep* step) {
     observation.push_back(
         static_cast<float>(dq[j] * config_.world.control_period_s / kJointStepScale));
   }
-  if (config_.observe_estimate) {
+  const auto push_columns = [&](const Eigen::Matrix3d& R) {
     for (int c = 0; c < 2; ++c) {
-      for (int r = 0; r < 3; ++r) observation.push_back(static_cast<float>(R_CO_estimate(r, c)));
+      for (int r = 0; r < 3; ++r) observation.push_back(static_cast<float>(R(r, c)));
     }
-  }
+  };
+  if (config_.observe_estimate) push_columns(R_CO_estimate);
+  if (config_.reward_estimates > 1) push_columns(view.X_WC.rotation().transpose() * R_WO_mean);
   observation.push_back(static_cast<float>(world_.steps()) /
                         static_cast<float>(config_.world.horizon));
   return observation;

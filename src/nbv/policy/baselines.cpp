@@ -87,10 +87,9 @@ std::vector<geometry::RigidTransform> OrbitViews(const NbvScenario& scenario, in
   return views;
 }
 
-double LastEstimatesError(const std::vector<Eigen::Matrix3d>& estimates_R_WO,
-                          const Eigen::Matrix3d& truth_R_WO, int last) {
-  GRASPOSE_CHECK_ARG(!estimates_R_WO.empty(), "LastEstimatesError: there is no estimate");
-  GRASPOSE_CHECK_ARG(last >= 1, "LastEstimatesError: last must be >= 1, got " << last);
+Eigen::Matrix3d LastEstimatesMean(const std::vector<Eigen::Matrix3d>& estimates_R_WO, int last) {
+  GRASPOSE_CHECK_ARG(!estimates_R_WO.empty(), "LastEstimatesMean: there is no estimate");
+  GRASPOSE_CHECK_ARG(last >= 1, "LastEstimatesMean: last must be >= 1, got " << last);
   const size_t count = std::min(estimates_R_WO.size(), static_cast<size_t>(last));
   const std::vector<Eigen::Matrix3d> kept(estimates_R_WO.end() - static_cast<std::ptrdiff_t>(count),
                                           estimates_R_WO.end());
@@ -123,7 +122,12 @@ double LastEstimatesError(const std::vector<Eigen::Matrix3d>& estimates_R_WO,
       aligned = candidate;
     }
   }
-  return CubeRotationError(geometry::AverageRotations(aligned), truth_R_WO);
+  return geometry::AverageRotations(aligned);
+}
+
+double LastEstimatesError(const std::vector<Eigen::Matrix3d>& estimates_R_WO,
+                          const Eigen::Matrix3d& truth_R_WO, int last) {
+  return CubeRotationError(LastEstimatesMean(estimates_R_WO, last), truth_R_WO);
 }
 
 }  // namespace graspose::nbv

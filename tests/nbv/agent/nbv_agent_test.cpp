@@ -146,6 +146,31 @@ TEST_F(NbvAgentTest, EveryStepIsScoredByEquation51AndTheHorizonTruncates) {
   EXPECT_THROW(env->Step({0.0f, 0.0f}), std::invalid_argument);
 }
 
+TEST_F(NbvAgentTest, TheRewardCanScoreTheMeanOfTheLastEstimates) {
+  NbvEnvConfig config = SmallEnv();
+  config.reward_estimates = 3;
+  const std::unique_ptr<NbvEnv> env = MakeEnv(config);
+  EXPECT_EQ(env->observation_spec().size(), 8 + 12 + 6 + 6 + 1);
+  env->Reset(6);
+  const std::vector<float> turn = {0.5f, 0.0f, 0.0f, 0.0f, 0.0f, 0.4f};
+  for (int step = 1; step <= 5; ++step) {
+    const rl::StepResult result = env->Step(turn);
+    ASSERT_EQ(result.observation.size(), 33u);
+    const std::vector<NbvViewRecord>& views = env->views();
+    std::vector<Eigen::Matrix3d> estimates;
+    for (const NbvViewRecord& view : views) estimates.push_back(view.R_WO_estimate);
+    const double expected =
+        LastEstimatesError(estimates, env->world().scenario().X_WO.rotation(), 3);
+    EXPECT_NEAR(views.back().reward_error_rad, expected, 1e-9);
+    EXPECT_NEAR(views.back().reward.re, -expected, 1e-9);
+    // The running mean in the camera frame is a rotation's two columns.
+    const Eigen::Vector3d x(result.observation[26], result.observation[27], result.observation[28]);
+    EXPECT_NEAR(x.norm(), 1.0, 1e-4);
+  }
+  config.reward_estimates = 0;
+  EXPECT_THROW(config.ValidateOrThrow(), std::invalid_argument);
+}
+
 TEST_F(NbvAgentTest, ALearnedRolloutRepeatsExactlyForASeed) {
   const std::unique_ptr<NbvEnv> env = MakeEnv(SmallEnv(1));
   rl::SacConfig sac;

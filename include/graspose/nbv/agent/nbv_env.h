@@ -21,6 +21,8 @@
 //                   point in the camera frame. Not in the thesis's state (latent and joints):
 //                   the 32-value latent keeps the cube's place and size better than its red
 //                   face, and the estimate is computed for the reward anyway;
+//   running mean    (reward_estimates > 1) the mean of the last reward_estimates estimates in
+//                   the camera frame (6 values, as the estimate);
 //   time            steps taken / horizon (the value of a truncated episode depends on it).
 // Every view the episode makes is recorded (NbvViewRecord): Table 5.1's score is the rotation
 // error of the mean of the last five estimates (LastEstimatesError, baselines.h).
@@ -60,6 +62,12 @@ struct NbvEnvConfig {
   RewardConfig reward;
   /// Add the estimator's reading to the observation (see the file comment). Default true.
   bool observe_estimate = true;
+  /// r_RE scores the mean of the last `reward_estimates` estimates (LastEstimatesMean: what the
+  /// robot would report, and what Table 5.1 scores with 5) instead of the current one, in
+  /// [1, 100]. Default 1 (the thesis: the current view's estimate). Above 1 the observation
+  /// also carries that mean in the camera frame (the first two columns of R_WC^T R_WO_mean,
+  /// 6 values after the estimate), so the state says what the views so far add up to.
+  int reward_estimates = 1;
 
   /// Throws std::invalid_argument naming the field and its value when one is out of range.
   void ValidateOrThrow() const;
@@ -79,6 +87,8 @@ struct NbvViewRecord {
   /// symmetry against the truth.
   Eigen::Matrix3d R_WO_estimate = Eigen::Matrix3d::Identity();
   double error_rad = 0.0;
+  /// The error r_RE scored: error_rad, or the mean of the last reward_estimates estimates'.
+  double reward_error_rad = 0.0;
   /// The cube's visible surface fraction and the red face's visible fraction.
   CubeVisibility visibility;
   /// The reward of the step that led here (zero terms for the start view).

@@ -54,10 +54,14 @@ std::vector<geometry::RigidTransform> OrbitViews(const NbvScenario& scenario, in
                                                  double distance_m = 0.3,
                                                  double elevation_deg = 45.0);
 
-/// Table 5.1's score: the mean of the last `last` (>= 1) of `estimates_R_WO` (all when fewer;
-/// each first turned about the cube's red-face axis to the representative nearest the first
-/// of them, so that symmetric readings average), compared with `truth_R_WO` by
-/// CubeRotationError (rad). Throws std::invalid_argument when there is no estimate.
+/// The mean of the last `last` (>= 1) of `estimates_R_WO` (all when fewer), each first turned
+/// about the cube's red-face axis to the representative nearest an anchor (the kept estimate
+/// whose set is tightest), so that symmetric readings average. Throws std::invalid_argument
+/// when there is no estimate.
+Eigen::Matrix3d LastEstimatesMean(const std::vector<Eigen::Matrix3d>& estimates_R_WO, int last = 5);
+
+/// Table 5.1's score: LastEstimatesMean compared with `truth_R_WO` by CubeRotationError (rad).
+/// Throws std::invalid_argument when there is no estimate.
 double LastEstimatesError(const std::vector<Eigen::Matrix3d>& estimates_R_WO,
                           const Eigen::Matrix3d& truth_R_WO, int last = 5);
 
