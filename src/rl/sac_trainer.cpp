@@ -71,6 +71,11 @@ SacConfig CheckModelFits(const fs::path& dir, const learn::CheckpointManifest& m
   return SacConfigFromJson(manifest.config.at("sac"), where + ", manifest config.sac");
 }
 
+// The model folder of `folder`: its checkpoint/ when it is a run folder, else itself.
+fs::path ModelFolderOf(const fs::path& folder) {
+  return learn::CheckpointExists(folder / "checkpoint") ? folder / "checkpoint" : folder;
+}
+
 void SaveRun(const fs::path& dir, SacAgent& agent, const ReplayBuffer& buffer, const core::Rng& rng,
              const RunState& state, const SacTrainingConfig& config, const std::string& env) {
   nlohmann::json evaluations = nlohmann::json::array();
@@ -230,9 +235,7 @@ SacTrainingResult TrainSac(const SacTrainingConfig& config, Env& env, Env& eval_
     // An evaluation written after the checkpoint is redone: the file matches the checkpoint.
     WriteEvaluations(evaluations_path, state.evaluations);
   } else if (!initial_policy.empty()) {
-    const fs::path from = learn::CheckpointExists(initial_policy / "checkpoint")
-                              ? initial_policy / "checkpoint"
-                              : initial_policy;
+    const fs::path from = ModelFolderOf(initial_policy);
     const learn::CheckpointManifest manifest = learn::ReadCheckpointManifest(from);
     CheckModelFits(from, manifest, env.name(), observation_dim, action_dim);
     learn::LoadCheckpoint(from, *agent.networks(), nullptr);
@@ -384,8 +387,7 @@ void WriteSacCurves(const fs::path& dir, const std::string& title) {
 }
 
 SacAgent LoadSacAgent(const fs::path& folder, const Env& env) {
-  const fs::path dir =
-      learn::CheckpointExists(folder / "checkpoint") ? folder / "checkpoint" : folder;
+  const fs::path dir = ModelFolderOf(folder);
   const learn::CheckpointManifest manifest = learn::ReadCheckpointManifest(dir);
   const int observation_dim = env.observation_spec().size();
   const int action_dim = env.action_spec().size();

@@ -66,6 +66,16 @@ fs::path PolicyRunFolder(const std::string& parent, int occluders) {
   return fs::path(parent) / ("occ_" + std::to_string(occluders));
 }
 
+// The environment the policy of `parent`/occ_N learned in (its frozen config's "env").
+nbv::NbvEnvConfig TrainedEnvConfig(const std::string& parent, int occluders) {
+  const fs::path frozen = PolicyRunFolder(parent, occluders) / "nbv_train_config.json";
+  GRASPOSE_CHECK_RUNTIME(fs::exists(frozen), "no trained policy for "
+                                                 << occluders
+                                                 << " occluder(s): " << core::Quote(frozen.string())
+                                                 << " is missing (run nbv train first)");
+  return nbv::NbvEnvConfigFromJson(io::ReadJsonFile(frozen).at("env"), frozen.string() + ", env");
+}
+
 // ----------------------------------------------------------------------------------- train
 
 }  // namespace
@@ -160,23 +170,6 @@ struct EvalJob {
   int count = 0;
 };
 
-nbv::NbvEpisodeResult EpisodeFromJson(const nlohmann::json& json, const std::string& source) {
-  io::JsonFields fields(json, source);
-  nbv::NbvEpisodeResult result;
-  result.policy = nbv::ParseViewPolicy(fields.Required<std::string>("policy"));
-  result.seed = fields.Required<uint64_t>("seed");
-  result.occluders = fields.Required<int>("occluders");
-  result.score_rad = core::Radians(fields.Required<double>("score_deg"));
-  result.start_view_rad = core::Radians(fields.Required<double>("start_view_deg"));
-  result.views = fields.Required<int>("views");
-  result.unplaced = fields.Required<int>("unplaced");
-  result.collisions = fields.Required<int>("collisions");
-  result.final_visible_fraction = fields.Required<double>("final_visible_fraction");
-  result.final_red_fraction = fields.Required<double>("final_red_fraction");
-  result.episode_return = fields.Required<double>("return");
-  return result;
-}
-
 std::string ScoreCell(const nbv::NbvPolicyScore& score) {
   return core::Fixed(score.score.mean, 2) + " [" + core::Fixed(score.score.low, 2) + ", " +
          core::Fixed(score.score.high, 2) + "]";
@@ -206,16 +199,7 @@ CommandResult RunNbvEval(const NbvEvalOptions& settings, const GlobalOptions& op
   std::map<int, nbv::NbvEnvConfig> env_of;
   for (const int occluders : settings.occluders) {
     nbv::NbvEnvConfig config = env_base;
-    const fs::path run = PolicyRunFolder(settings.train, occluders);
-    if (learned) {
-      const fs::path frozen = run / "nbv_train_config.json";
-      GRASPOSE_CHECK_RUNTIME(fs::exists(frozen),
-                             "no trained policy for "
-                                 << occluders << " occluder(s): " << core::Quote(frozen.string())
-                                 << " is missing (run nbv train first)");
-      const nlohmann::json json = io::ReadJsonFile(frozen);
-      config = nbv::NbvEnvConfigFromJson(json.at("env"), frozen.string() + ", env");
-    }
+    if (learned) config = TrainedEnvConfig(settings.train, occluders);
     config.world.occluders = occluders;
     config.ValidateOrThrow();
     env_of[occluders] = config;
@@ -350,7 +334,7 @@ CommandResult RunNbvEval(const NbvEvalOptions& settings, const GlobalOptions& op
     const nlohmann::json json = io::ReadJsonFile(path, "evaluation episodes");
     for (const nlohmann::json& episode : json.at("episodes")) {
       groups[{job.epoch, job.occluders, job.policy}].push_back(
-          EpisodeFromJson(episode, path.string()));
+          nbv::NbvEpisodeResultFromJson(episode, path.string()));
     }
   }
   // Table 5.1.
@@ -468,12 +452,8 @@ CommandResult RunEpisode(const EpisodeOptions& settings, const GlobalOptions& op
   const nbv::ViewPolicy policy = nbv::ParseViewPolicy(settings.policy);
   nbv::NbvEnvConfig config;
   const fs::path run = PolicyRunFolder(settings.train, settings.occluders);
-  if (policy == nbv::ViewPolicy::kLearned) {
-    const fs::path frozen = run / "nbv_train_config.json";
-    GRASPOSE_CHECK_RUNTIME(fs::exists(frozen),
-                           "no trained policy: " << core::Quote(frozen.string()) << " is missing");
-    config = nbv::NbvEnvConfigFromJson(io::ReadJsonFile(frozen).at("env"), frozen.string());
-  }
+  if (policy == nbv::ViewPolicy::kLearned)
+    config = TrainedEnvConfig(settings.train, settings.occluders);
   config.world.occluders = settings.occluders;
   config.ValidateOrThrow();
   at::set_num_threads(options.threads > 0 ? options.threads : 1);

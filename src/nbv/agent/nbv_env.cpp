@@ -132,10 +132,11 @@ ArmWorld::Placement NbvEnv::PlaceCamera(const geometry::RigidTransform& X_WT) {
   return placement;
 }
 
-double NbvEnv::LastEstimatesScore(int last) const {
+double NbvEnv::LastEstimatesScore(int last, size_t first) const {
   GRASPOSE_CHECK_ARG(!views_.empty(), "NbvEnv::LastEstimatesScore before Reset");
+  if (first >= views_.size()) first = 0;
   std::vector<Eigen::Matrix3d> estimates;
-  for (const NbvViewRecord& view : views_) estimates.push_back(view.R_WO_estimate);
+  for (size_t i = first; i < views_.size(); ++i) estimates.push_back(views_[i].R_WO_estimate);
   return LastEstimatesError(estimates, world_.scenario().X_WO.rotation(), last);
 }
 

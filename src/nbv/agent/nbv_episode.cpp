@@ -8,21 +8,13 @@
 #include "graspose/core/math.h"
 #include "graspose/core/random.h"
 #include "graspose/io/config_archive.h"
+#include "graspose/io/json_config.h"
 
 namespace graspose::nbv {
 namespace {
 
 constexpr uint64_t kHeldOutTag = 0x4E42565445535400ULL;   // "NBVTEST"
 constexpr uint64_t kRandomViewTag = 0x52414E44564945ULL;  // "RANDVIE"
-
-// Table 5.1's score over the episode's views from `first` on (all when none lies there).
-double ScoreViews(const NbvEnv& env, size_t first, int last) {
-  const std::vector<NbvViewRecord>& views = env.views();
-  if (first >= views.size()) first = 0;
-  std::vector<Eigen::Matrix3d> estimates;
-  for (size_t i = first; i < views.size(); ++i) estimates.push_back(views[i].R_WO_estimate);
-  return LastEstimatesError(estimates, env.world().scenario().X_WO.rotation(), last);
-}
 
 }  // namespace
 
@@ -92,6 +84,23 @@ nlohmann::json ToJson(const NbvEpisodeResult& result) {
           {"return", result.episode_return}};
 }
 
+NbvEpisodeResult NbvEpisodeResultFromJson(const nlohmann::json& json, const std::string& source) {
+  io::JsonFields fields(json, source);
+  NbvEpisodeResult result;
+  result.policy = ParseViewPolicy(fields.Required<std::string>("policy"));
+  result.seed = fields.Required<uint64_t>("seed");
+  result.occluders = fields.Required<int>("occluders");
+  result.score_rad = core::Radians(fields.Required<double>("score_deg"));
+  result.start_view_rad = core::Radians(fields.Required<double>("start_view_deg"));
+  result.views = fields.Required<int>("views");
+  result.unplaced = fields.Required<int>("unplaced");
+  result.collisions = fields.Required<int>("collisions");
+  result.final_visible_fraction = fields.Required<double>("final_visible_fraction");
+  result.final_red_fraction = fields.Required<double>("final_red_fraction");
+  result.episode_return = fields.Required<double>("return");
+  return result;
+}
+
 NbvEpisodeResult RunNbvEpisode(NbvEnv& env, ViewPolicy policy, uint64_t seed,
                                const rl::SacAgent* agent, const BaselineConfig& baselines,
                                const NbvViewCallback& on_view) {
@@ -149,7 +158,7 @@ NbvEpisodeResult RunNbvEpisode(NbvEnv& env, ViewPolicy policy, uint64_t seed,
   result.views = static_cast<int>(views.size()) - 1;
   for (const NbvViewRecord& view : views) result.collisions += view.collided ? 1 : 0;
   result.start_view_rad = views.front().error_rad;
-  result.score_rad = ScoreViews(env, 1, baselines.last_estimates);
+  result.score_rad = env.LastEstimatesScore(baselines.last_estimates, /*first=*/1);
   result.final_visible_fraction = views.back().visibility.fraction;
   result.final_red_fraction = views.back().visibility.red_fraction;
   return result;

@@ -22,6 +22,7 @@
 #include "graspose/learn/rotation_layers.h"
 #include "graspose/learn/training_loop.h"
 #include "graspose/nbv/estimator/cube_views.h"
+#include "graspose/nbv/reward/reward.h"
 #include "view_training_internal.h"
 
 namespace graspose::nbv {
@@ -29,14 +30,14 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// The cube's 4 turns about its local x, [4, 3, 3].
+// The cube's 4 turns about its local x (CubeTurn), [4, 3, 3].
 torch::Tensor Turns() {
   std::vector<float> values;
   for (int k = 0; k < 4; ++k) {
-    const double a = 0.5 * core::kPi * k;
-    const float c = static_cast<float>(std::cos(a)), s = static_cast<float>(std::sin(a));
-    const float turn[9] = {1, 0, 0, 0, c, -s, 0, s, c};
-    values.insert(values.end(), turn, turn + 9);
+    const Eigen::Matrix3d turn = CubeTurn(k);
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) values.push_back(static_cast<float>(turn(r, c)));
+    }
   }
   return torch::tensor(values).view({4, 3, 3});
 }
@@ -78,14 +79,13 @@ class CubeTask : public learn::TrainingTask {
  public:
   CubeTask(const CubeEstimatorConfig& config, std::vector<CubeView> train,
            std::vector<CubeView> val, CubeRotationNet net, fs::path out_dir,
-           int64_t steps_per_epoch, CubeEstimatorSummary* summary)
+           int64_t steps_per_epoch)
       : config_(config),
         steps_per_epoch_(steps_per_epoch),
         train_(std::move(train)),
         val_(std::move(val)),
         net_(std::move(net)),
-        out_dir_(std::move(out_dir)),
-        summary_(summary) {}
+        out_dir_(std::move(out_dir)) {}
 
   learn::TrainingStepLosses Step(int64_t step) override {
     const auto start = std::chrono::steady_clock::now();
@@ -126,7 +126,6 @@ class CubeTask : public learn::TrainingTask {
     epoch.epoch = EpochOf(step);
     epoch.val_error_deg = core::Degrees(mean);
     epoch.val_error_red_visible_deg = red > 0 ? core::Degrees(red_sum / red) : 0.0;
-    summary_->epochs.push_back(epoch);
     // Every epoch's model, for thesis Fig. 5.7.
     learn::CheckpointManifest manifest = Manifest();
     manifest.step = step;
@@ -162,7 +161,6 @@ class CubeTask : public learn::TrainingTask {
   std::vector<CubeView> val_;
   CubeRotationNet net_;
   fs::path out_dir_;
-  CubeEstimatorSummary* summary_;
 };
 
 }  // namespace
@@ -233,14 +231,13 @@ CubeEstimatorSummary TrainCubeEstimator(const CubeEstimatorConfig& config,
   learn::TrainingLoop loop(loop_config, *net, optimizer, out_dir / "checkpoint",
                            out_dir / "metrics.jsonl");
   if (learn::CheckpointExists(out_dir / "checkpoint")) loop.Resume();
-  CubeTask task(config, std::move(split.train), std::move(split.val), net, out_dir, steps_per_epoch,
-                &summary);
+  CubeTask task(config, std::move(split.train), std::move(split.val), net, out_dir,
+                steps_per_epoch);
   const learn::TrainingLoopResult run = loop.Run(task, progress);
   summary.steps = run.steps;
   summary.stop_reason = run.stop_reason;
   summary.seconds = run.train_time_s;
-  // The epochs of earlier runs (a resumed training) come from the metrics log.
-  summary.epochs.clear();
+  // Every epoch's validation, this run's and a resumed training's earlier ones, from the log.
   for (const learn::MetricsEntry& entry : loop.log_entries()) {
     if (entry.values.count("val_error_deg") == 0) continue;
     CubeEstimatorEpoch epoch;

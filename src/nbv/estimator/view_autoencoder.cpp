@@ -39,14 +39,18 @@ constexpr double kGreyLevel = 1.0 / (255.0 * 0.25);
 // 0.5 is 32 grey levels, mean over the channels).
 constexpr double kObjectDeviation = 0.5;
 
-// Per-pixel weights [B, 1, H, W] of the loss: 1 + object_weight * min(1, |x - mean| / 0.5).
-torch::Tensor PixelWeights(const torch::Tensor& images, const torch::Tensor& mean,
-                           double object_weight) {
+// How much each pixel is an object's, [B, 1, H, W] in [0, 1]: min(1, |x - mean| / 0.5).
+torch::Tensor ObjectShare(const torch::Tensor& images, const torch::Tensor& mean) {
   const torch::Tensor deviation = (images - mean).abs().mean(1, /*keepdim=*/true);
-  return 1.0 + object_weight * (deviation / kObjectDeviation).clamp_max(1.0);
+  return (deviation / kObjectDeviation).clamp_max(1.0);
 }
 
-// The weighted mean squared error of a batch, and its sum of weights.
+// The loss's per-pixel weights: 1 + object_weight * ObjectShare.
+torch::Tensor PixelWeights(const torch::Tensor& share, double object_weight) {
+  return 1.0 + object_weight * share;
+}
+
+// The weighted mean squared error of a batch.
 torch::Tensor WeightedError(const torch::Tensor& output, const torch::Tensor& images,
                             const torch::Tensor& weights) {
   return ((output - images).pow(2) * weights).sum() / (weights.sum() * images.size(1));
@@ -134,7 +138,7 @@ class AutoencoderTask : public learn::TrainingTask {
     learn::TrainingStepLosses out;
     out.data_time_s = core::SecondsSince(start);
     out.loss = WeightedError(net_->forward(images), images,
-                             PixelWeights(images, mean_, config_.object_weight));
+                             PixelWeights(ObjectShare(images, mean_), config_.object_weight));
     out.values = {{"loss", out.loss.item<double>()}};
     return out;
   }
@@ -148,13 +152,14 @@ class AutoencoderTask : public learn::TrainingTask {
           internal::AllIndices(first, std::min(val_.size(), first + 256));
       const torch::Tensor images = internal::ViewImages(val_, indices);
       const torch::Tensor output = net_->forward(images);
-      const torch::Tensor weights = PixelWeights(images, mean_, config_.object_weight);
+      const torch::Tensor share = ObjectShare(images, mean_);
+      const torch::Tensor weights = PixelWeights(share, config_.object_weight);
       const double count = static_cast<double>(indices.size());
       weighted += WeightedError(output, images, weights).item<double>() * count;
       const torch::Tensor squared = (output - images).pow(2).mean(1, /*keepdim=*/true);
       plain += squared.mean().item<double>() * count;
       // The objects' pixels: at least half of the full deviation from the mean image.
-      const torch::Tensor objects = (PixelWeights(images, mean_, 1.0) >= 1.5).to(torch::kFloat);
+      const torch::Tensor objects = (share >= 0.5).to(torch::kFloat);
       object += (squared * objects).sum().item<double>();
       object_pixels += objects.sum().item<double>();
     }

@@ -96,9 +96,6 @@ Eigen::Matrix3d LastEstimatesMean(const std::vector<Eigen::Matrix3d>& estimates_
   // Turn each about the cube's x (the red face's normal) to its representative nearest an
   // anchor; every kept estimate is tried as the anchor and the tightest set is averaged, so
   // that one outlier cannot pull the others onto the wrong representatives.
-  const auto turn = [](int k) {
-    return Eigen::AngleAxisd(0.5 * core::kPi * k, Eigen::Vector3d::UnitX()).toRotationMatrix();
-  };
   std::vector<Eigen::Matrix3d> aligned;
   double best_spread = std::numeric_limits<double>::infinity();
   for (const Eigen::Matrix3d& anchor : kept) {
@@ -108,10 +105,10 @@ Eigen::Matrix3d LastEstimatesMean(const std::vector<Eigen::Matrix3d>& estimates_
       Eigen::Matrix3d best = R;
       double best_angle = geometry::GeodesicAngle(anchor, R);
       for (int k = 1; k < 4; ++k) {
-        const double angle = geometry::GeodesicAngle(anchor, R * turn(k));
+        const double angle = geometry::GeodesicAngle(anchor, R * CubeTurn(k));
         if (angle < best_angle) {
           best_angle = angle;
-          best = R * turn(k);
+          best = R * CubeTurn(k);
         }
       }
       candidate.push_back(best);

@@ -55,12 +55,14 @@ RewardConfig RewardConfigFromJson(const nlohmann::json& json, const std::string&
   return io::ReadConfig<RewardConfig>(json, source);
 }
 
+Eigen::Matrix3d CubeTurn(int k) {
+  return Eigen::AngleAxisd(0.5 * core::kPi * k, Eigen::Vector3d::UnitX()).toRotationMatrix();
+}
+
 double CubeRotationError(const Eigen::Matrix3d& R_CO_a, const Eigen::Matrix3d& R_CO_b) {
   double best = core::kPi;
   for (int k = 0; k < 4; ++k) {
-    const Eigen::Matrix3d turn =
-        Eigen::AngleAxisd(0.5 * core::kPi * k, Eigen::Vector3d::UnitX()).toRotationMatrix();
-    best = std::min(best, geometry::GeodesicAngle(R_CO_a, R_CO_b * turn));
+    best = std::min(best, geometry::GeodesicAngle(R_CO_a, R_CO_b * CubeTurn(k)));
   }
   return best;
 }

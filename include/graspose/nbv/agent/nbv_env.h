@@ -138,8 +138,9 @@ class NbvEnv : public rl::Env {
 
   /// The episode's views so far, the start view first.
   const std::vector<NbvViewRecord>& views() const { return views_; }
-  /// Table 5.1's score of the episode so far: LastEstimatesError of the last `last` views.
-  double LastEstimatesScore(int last = 5) const;
+  /// Table 5.1's score of the episode so far: LastEstimatesError of the last `last` views
+  /// among those from index `first` on (all views when none lies there).
+  double LastEstimatesScore(int last = 5, size_t first = 0) const;
   /// The last view's wrist image (BGR, the world's image size).
   const cv::Mat& last_image() const { return last_image_; }
 

@@ -75,6 +75,8 @@ struct NbvEpisodeResult {
 };
 
 nlohmann::json ToJson(const NbvEpisodeResult& result);
+/// Reads what ToJson wrote (angles in degrees); throws naming `source` and the field.
+NbvEpisodeResult NbvEpisodeResultFromJson(const nlohmann::json& json, const std::string& source);
 
 /// Called after each view of an episode (filmstrips, videos).
 using NbvViewCallback = std::function<void(NbvEnv& env)>;

@@ -54,6 +54,10 @@ void Serialize(Archive& archive, RewardConfig& config);
 nlohmann::json ToJson(const RewardConfig& config);
 RewardConfig RewardConfigFromJson(const nlohmann::json& json, const std::string& source);
 
+/// The cube's symmetry: its k-th quarter turn (k in 0..3) about its local x, the red face's
+/// normal (R_XO k-turned is R_XO * CubeTurn(k)).
+Eigen::Matrix3d CubeTurn(int k);
+
 /// The geodesic angle (rad, [0, pi]) between two rotations of the cube, R_CO_a and R_CO_b, up
 /// to its symmetry: the smallest over b's 4 turns about its local x (the red face's normal).
 double CubeRotationError(const Eigen::Matrix3d& R_CO_a, const Eigen::Matrix3d& R_CO_b);
