@@ -8,6 +8,7 @@
 
 #include "graspose/core/error.h"
 #include "graspose/core/log.h"
+#include "graspose/geometry/rotation.h"
 #include "graspose/io/atomic_file.h"
 #include "graspose/io/json_config.h"
 #include "graspose/io/pose_json.h"
@@ -88,40 +89,31 @@ std::map<int, const json*> ItemsById(const json& document, const std::string& fi
   return items;
 }
 
-// Max-abs entry of R^T R - I and |det R - 1|: the measure of geometry::kRotationTolerance.
-double DeviationFromRotation(const Eigen::Matrix3d& R) {
-  const double orthogonality =
-      (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
-  return std::max(orthogonality, std::abs(R.determinant() - 1.0));
-}
-
 Eigen::Vector3d ToVector3(const std::array<double, 3>& values) {
   return Eigen::Vector3d(values[0], values[1], values[2]);
 }
 
-// Projects a nearly orthonormal matrix read from `key` onto SO(3), rejecting one that is not
-// near a rotation at all.
+// Projects a nearly orthonormal matrix read from `rotation_key` onto SO(3), rejecting one that is
+// not near a rotation at all; one that deviates beyond rounding is counted in `repairs`.
 geometry::RigidTransform PoseFromRotationAndTranslationMm(const JsonFields& fields,
                                                           const std::string& rotation_key,
                                                           const Eigen::Matrix3d& R,
-                                                          const Eigen::Vector3d& t_mm) {
-  const double deviation = DeviationFromRotation(R);
-  if (!(deviation <= kBopMaxRotationDeviation)) {
-    std::ostringstream message;
-    message << "is not a rotation matrix: its deviation from SO(3) (max |R^T R - I|, |det R - 1|) "
-               "is "
-            << deviation << ", more than " << kBopMaxRotationDeviation
-            << " (row-major 3x3 expected)";
-    fields.ThrowFieldError(rotation_key, message.str());
+                                                          const Eigen::Vector3d& t_mm,
+                                                          BopRotationRepairs* repairs) {
+  double deviation = 0.0;
+  if (const auto problem = BopRotationProblem(R, &deviation)) {
+    fields.ThrowFieldError(rotation_key, *problem + " (row-major 3x3 expected)");
   }
+  if (deviation > kBopRoundingDeviation)
+    repairs->Add(deviation, fields.source() + ": " + rotation_key);
   return geometry::RigidTransform::FromProjectedRotation(R, t_mm / kMillimetresPerMetre);
 }
 
 geometry::RigidTransform ReadPose(const JsonFields& fields, const std::string& rotation_key,
-                                  const std::string& translation_key) {
+                                  const std::string& translation_key, BopRotationRepairs* repairs) {
   const Eigen::Matrix3d R = RowMajorMatrix3(fields.Required<std::array<double, 9>>(rotation_key));
   const Eigen::Vector3d t_mm = ToVector3(fields.Required<std::array<double, 3>>(translation_key));
-  return PoseFromRotationAndTranslationMm(fields, rotation_key, R, t_mm);
+  return PoseFromRotationAndTranslationMm(fields, rotation_key, R, t_mm, repairs);
 }
 
 json TranslationMmToJson(const Eigen::Vector3d& p_m) {
@@ -172,7 +164,7 @@ void CheckGtInfo(const BopGtInfo& info, const std::string& context) {
 
 // ----- scene_camera.json -----
 
-BopCameraEntry ReadCameraEntry(const JsonFields& fields) {
+BopCameraEntry ReadCameraEntry(const JsonFields& fields, BopRotationRepairs* repairs) {
   if (fields.Has("cam_model")) {
     fields.ThrowFieldError("cam_model",
                            "BOP24 camera models (non-pinhole) are not supported; expected cam_K");
@@ -190,7 +182,7 @@ BopCameraEntry ReadCameraEntry(const JsonFields& fields) {
                                (has_rotation ? "cam_R_w2c" : "cam_t_w2c") +
                                " is present (the camera pose needs both)");
   }
-  if (has_rotation) camera.X_CW = ReadPose(fields, "cam_R_w2c", "cam_t_w2c");
+  if (has_rotation) camera.X_CW = ReadPose(fields, "cam_R_w2c", "cam_t_w2c", repairs);
   camera.view_level = fields.Optional<int>("view_level");
   return camera;
 }
@@ -213,14 +205,14 @@ json CameraEntryToJson(const BopCameraEntry& camera) {
 
 // ----- scene_gt.json -----
 
-BopGtEntry ReadGtEntry(const JsonFields& fields) {
+BopGtEntry ReadGtEntry(const JsonFields& fields, BopRotationRepairs* repairs) {
   BopGtEntry gt;
   gt.obj_id = fields.Required<int>("obj_id");
   if (gt.obj_id < 0 || gt.obj_id > kBopMaxId) {
     fields.ThrowFieldError("obj_id", "must be in [0, " + std::to_string(kBopMaxId) + "], got " +
                                          std::to_string(gt.obj_id));
   }
-  gt.X_CO = ReadPose(fields, "cam_R_m2c", "cam_t_m2c");
+  gt.X_CO = ReadPose(fields, "cam_R_m2c", "cam_t_m2c", repairs);
   return gt;
 }
 
@@ -284,11 +276,13 @@ struct ImageJson {
 };
 
 // Reads scene_camera.json; stores each image's raw value in `raw` unless it is null.
-std::map<int, BopCameraEntry> ReadSceneCameraFile(const fs::path& path, std::map<int, json>* raw) {
+std::map<int, BopCameraEntry> ReadSceneCameraFile(const fs::path& path, std::map<int, json>* raw,
+                                                  BopRotationRepairs* repairs) {
   const json document = ReadBopJson(path);
   std::map<int, BopCameraEntry> cameras;
   for (const auto& [image_id, value] : ItemsById(document, path.string(), "an image id")) {
-    cameras.emplace(image_id, ReadCameraEntry(JsonFields(*value, ImageContext(path, image_id))));
+    cameras.emplace(image_id,
+                    ReadCameraEntry(JsonFields(*value, ImageContext(path, image_id)), repairs));
     if (raw != nullptr) raw->emplace(image_id, *value);
   }
   return cameras;
@@ -387,8 +381,9 @@ BopScene ReadScene(const fs::path& scene_dir, ReadMode mode, std::map<int, Image
   std::map<int, json> raw_gts;
   std::map<int, json> raw_gt_infos;
   std::map<int, BopCameraEntry> cameras;
+  BopRotationRepairs repairs;
   if (fs::exists(camera_path)) {
-    cameras = ReadSceneCameraFile(camera_path, raw != nullptr ? &raw_cameras : nullptr);
+    cameras = ReadSceneCameraFile(camera_path, raw != nullptr ? &raw_cameras : nullptr, &repairs);
   } else {
     GRASPOSE_CHECK_ARG(
         recover, "BOP scene " << core::Quote(scene_dir.string()) << " has no " << kCameraFile);
@@ -396,7 +391,9 @@ BopScene ReadScene(const fs::path& scene_dir, ReadMode mode, std::map<int, Image
   const bool has_gt = fs::exists(gt_path);
   std::map<int, std::vector<BopGtEntry>> gts;
   if (has_gt) {
-    gts = ReadPerImageLists<BopGtEntry>(gt_path, ReadGtEntry, raw != nullptr ? &raw_gts : nullptr);
+    gts = ReadPerImageLists<BopGtEntry>(
+        gt_path, [&](const JsonFields& fields) { return ReadGtEntry(fields, &repairs); },
+        raw != nullptr ? &raw_gts : nullptr);
   }
   const bool has_gt_info = fs::exists(gt_info_path);
   std::map<int, std::vector<BopGtInfo>> gt_infos;
@@ -454,7 +451,7 @@ BopScene ReadScene(const fs::path& scene_dir, ReadMode mode, std::map<int, Image
       raw->emplace(image_id, std::move(values));
     }
   }
-  return BopScene(scene_dir, scene_id, std::move(images), has_gt || recover);
+  return BopScene(scene_dir, scene_id, std::move(images), has_gt || recover, std::move(repairs));
 }
 
 void CheckImageEntry(const BopImageEntry& image, const std::string& context) {
@@ -497,7 +494,7 @@ fs::path WithFolderCreated(const fs::path& path) {
 
 // ----- models_info.json -----
 
-BopObjectInfo ReadObjectInfo(const JsonFields& fields, int obj_id) {
+BopObjectInfo ReadObjectInfo(const JsonFields& fields, int obj_id, BopRotationRepairs* repairs) {
   BopObjectInfo info;
   info.obj_id = obj_id;
   info.diameter_m = fields.Required<double>("diameter") / kMillimetresPerMetre;
@@ -533,7 +530,8 @@ BopObjectInfo ReadObjectInfo(const JsonFields& fields, int obj_id) {
       const Eigen::Matrix3d R =
           RowMajorMatrix3({m[0], m[1], m[2], m[4], m[5], m[6], m[8], m[9], m[10]});
       const Eigen::Vector3d t_mm(m[3], m[7], m[11]);
-      info.symmetries_discrete.push_back(PoseFromRotationAndTranslationMm(fields, key, R, t_mm));
+      info.symmetries_discrete.push_back(
+          PoseFromRotationAndTranslationMm(fields, key, R, t_mm, repairs));
     }
   }
   for (const JsonFields& symmetry : fields.OptionalObjectArray("symmetries_continuous")) {
@@ -587,6 +585,48 @@ json ObjectInfoToJson(const BopObjectInfo& info) {
 
 }  // namespace
 
+void BopRotationRepairs::Add(double deviation, const std::string& where) {
+  ++count;
+  if (deviation > largest_deviation) {
+    largest_deviation = deviation;
+    largest_where = where;
+  }
+}
+
+void BopRotationRepairs::Merge(const BopRotationRepairs& other) {
+  count += other.count;
+  if (other.largest_deviation > largest_deviation) {
+    largest_deviation = other.largest_deviation;
+    largest_where = other.largest_where;
+  }
+}
+
+std::string BopRotationRepairs::Describe() const {
+  std::ostringstream text;
+  text << count << (count == 1 ? " rotation was" : " rotations were")
+       << " not orthonormal beyond rounding and " << (count == 1 ? "was" : "were")
+       << " projected onto SO(3) (largest deviation " << largest_deviation << ", at "
+       << largest_where << ")";
+  return text.str();
+}
+
+std::optional<std::string> BopRotationProblem(const Eigen::Matrix3d& R, double* deviation) {
+  *deviation = geometry::RotationDeviation(R);
+  std::ostringstream message;
+  if (R.allFinite() && R.determinant() < 0) {
+    message << "is not a rotation matrix: its determinant is " << R.determinant()
+            << ", negative (a reflection)";
+    return message.str();
+  }
+  if (!(*deviation <= kBopMaxRotationDeviation)) {
+    message << "is not a rotation matrix: its deviation from SO(3) (max |R^T R - I|, "
+               "|det R - 1|) is "
+            << *deviation << ", more than " << kBopMaxRotationDeviation;
+    return message.str();
+  }
+  return std::nullopt;
+}
+
 std::string BopIdString(int id) {
   CheckId(id, "BOP id");
   std::string text = std::to_string(id);
@@ -598,10 +638,12 @@ std::string BopIdString(int id) {
 std::map<int, BopObjectInfo> ReadBopModelsInfo(const fs::path& path) {
   const json document = ReadBopJson(path);
   std::map<int, BopObjectInfo> objects;
+  BopRotationRepairs repairs;
   for (const auto& [obj_id, value] : ItemsById(document, path.string(), "an object id")) {
     const std::string context = path.string() + " (object " + std::to_string(obj_id) + ")";
-    objects.emplace(obj_id, ReadObjectInfo(JsonFields(*value, context), obj_id));
+    objects.emplace(obj_id, ReadObjectInfo(JsonFields(*value, context), obj_id, &repairs));
   }
+  if (repairs.count > 0) GRASPOSE_LOG(kWarning) << path.string() << ": " << repairs.Describe();
   return objects;
 }
 
@@ -683,12 +725,13 @@ fs::path BopMaskVisibPath(const fs::path& scene_dir, int image_id, int gt_index)
 // ----- BopScene -----
 
 BopScene::BopScene(fs::path scene_dir, int scene_id, std::map<int, BopImageEntry> images,
-                   bool has_gt)
+                   bool has_gt, BopRotationRepairs rotation_repairs)
     : scene_dir_(std::move(scene_dir)),
       scene_id_(scene_id),
       images_(std::move(images)),
       has_gt_(has_gt),
-      has_gt_info_(false) {
+      has_gt_info_(false),
+      rotation_repairs_(std::move(rotation_repairs)) {
   CheckId(scene_id_, ("BOP scene " + core::Quote(scene_dir_.string()) + ": scene id").c_str());
   size_t with_info = 0;
   for (const auto& [image_id, image] : images_) {
@@ -741,7 +784,12 @@ std::optional<fs::path> BopScene::FindMaskVisib(int image_id, int gt_index) cons
 }
 
 BopScene ReadBopScene(const fs::path& scene_dir) {
-  return ReadScene(scene_dir, ReadMode::kStrict, nullptr);
+  BopScene scene = ReadScene(scene_dir, ReadMode::kStrict, nullptr);
+  if (scene.rotation_repairs().count > 0) {
+    GRASPOSE_LOG(kWarning) << "BOP scene " << core::Quote(scene_dir.string()) << ": "
+                           << scene.rotation_repairs().Describe();
+  }
+  return scene;
 }
 
 // ----- BopSceneWriter -----

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "graspose/core/error.h"
+#include "graspose/core/log.h"
 #include "graspose/geometry/rotation.h"
 #include "graspose/io/atomic_file.h"
 #include "graspose/io/bop_dataset.h"
@@ -181,8 +182,8 @@ std::vector<double> ReadNumberList(const std::string& text, size_t count, const 
   return values;
 }
 
-PosePrediction ParsePredictionLine(const std::vector<std::string>& fields,
-                                   const std::string& where) {
+PosePrediction ParsePredictionLine(const std::vector<std::string>& fields, const std::string& where,
+                                   BopRotationRepairs* repairs) {
   PosePrediction prediction;
   prediction.scene_id = ReadIdField(fields[0], where, "scene_id");
   prediction.im_id = ReadIdField(fields[1], where, "im_id");
@@ -193,15 +194,11 @@ PosePrediction ParsePredictionLine(const std::vector<std::string>& fields,
   prediction.time_s = ReadNumberField(fields[6], where, "time");
   Eigen::Matrix3d R;
   R << r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8];
-  const double deviation = geometry::RotationDeviation(R);
-  if (!(deviation <= kBopMaxRotationDeviation)) {
-    std::ostringstream message;
-    message << "is not a rotation matrix: its deviation from SO(3) (max |R^T R - I|, |det R - 1|) "
-               "is "
-            << deviation << ", more than " << kBopMaxRotationDeviation
-            << " (9 numbers, row-major, expected)";
-    ThrowFieldError(where, "R", message.str());
+  double deviation = 0.0;
+  if (const auto problem = BopRotationProblem(R, &deviation)) {
+    ThrowFieldError(where, "R", *problem + " (9 numbers, row-major, expected)");
   }
+  if (deviation > kBopRoundingDeviation) repairs->Add(deviation, where + ": R");
   const Eigen::Vector3d t(t_mm[0], t_mm[1], t_mm[2]);
   // Divided (not multiplied by 1e-3), as io/bop_dataset.cpp does, so 10.5 mm reads as the
   // double nearest 0.0105 m.
@@ -241,6 +238,7 @@ std::vector<PosePrediction> ReadBopResultsCsv(const fs::path& path) {
   const std::string text = ReadFileToString(path);
   const std::string file = "BOP results " + core::Quote(path.string());
   std::vector<PosePrediction> predictions;
+  BopRotationRepairs repairs;
   bool header_seen = false;
   size_t line_number = 0;
   // A UTF-8 byte order mark (spreadsheets write one) is not part of the header.
@@ -268,10 +266,11 @@ std::vector<PosePrediction> ReadBopResultsCsv(const fs::path& path) {
     GRASPOSE_CHECK_ARG(fields.size() == kCsvColumns.size(),
                        where << ": expected " << kCsvColumns.size() << " fields (" << kCsvHeader
                              << "), got " << fields.size());
-    predictions.push_back(ParsePredictionLine(fields, where));
+    predictions.push_back(ParsePredictionLine(fields, where, &repairs));
   }
   GRASPOSE_CHECK_ARG(
       header_seen, file << ": the file is empty; expected the header " << core::Quote(kCsvHeader));
+  if (repairs.count > 0) GRASPOSE_LOG(kWarning) << file << ": " << repairs.Describe();
   return predictions;
 }
 

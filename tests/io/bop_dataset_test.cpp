@@ -8,6 +8,7 @@
 #include <cmath>
 
 #include "graspose/core/random.h"
+#include "graspose/geometry/rotation.h"
 #include "graspose/io/atomic_file.h"
 #include "graspose/io/json_config.h"
 #include "support/common/camera_fixtures.h"
@@ -564,8 +565,8 @@ TEST(ReadBopScene, GtInfoAndGtAreOptional) {
 
 TEST(ReadBopScene, AcceptsARotationAtTheDeviationLimitAndRejectsOneBeyond) {
   // A uniformly scaled rotation s R: R^T R - I = (s^2 - 1) I and det - 1 = s^3 - 1, so the
-  // deviation is s^3 - 1 ~ 3 (s - 1): 0.00903 (accepted) and 0.01205 (rejected) around 0.01.
-  for (const auto& [s, accepted] : {std::pair{1.003, true}, std::pair{1.004, false}}) {
+  // deviation is s^3 - 1 ~ 3 (s - 1): 0.0927 (accepted) and 0.1087 (rejected) around 0.1.
+  for (const auto& [s, accepted] : {std::pair{1.03, true}, std::pair{1.035, false}}) {
     testing::TempDir dir;
     const fs::path scene_dir = dir / "000001";
     WriteFileAtomically(scene_dir / "scene_camera.json", kLinemodSceneCamera);
@@ -576,16 +577,50 @@ TEST(ReadBopScene, AcceptsARotationAtTheDeviationLimitAndRejectsOneBeyond) {
                      {"1", json::array()}};
     WriteJsonFile(scene_dir / "scene_gt.json", gt);
     if (accepted) {
-      const RigidTransform X_CO = ReadBopScene(scene_dir).image(0).gt[0].X_CO;
+      const BopScene scene = ReadBopScene(scene_dir);
+      const RigidTransform X_CO = scene.image(0).gt[0].X_CO;
       Eigen::Matrix3d R_expected;
       R_expected << 0, -1, 0, 1, 0, 0, 0, 0, 1;
       EXPECT_LE((X_CO.rotation() - R_expected).cwiseAbs().maxCoeff(), kOrthonormalityTolerance);
+      EXPECT_EQ(scene.rotation_repairs().count, 1);
+      EXPECT_NEAR(scene.rotation_repairs().largest_deviation, s * s * s - 1.0, 1e-12);
     } else {
       EXPECT_THAT(MessageOf<std::invalid_argument>([&] { ReadBopScene(scene_dir); }),
                   AllOf(HasSubstr("scene_gt.json (image 0, entry 0): field \"cam_R_m2c\": is not "
                                   "a rotation matrix"),
-                        HasSubstr("more than 0.01")));
+                        HasSubstr("more than 0.1")));
     }
+  }
+}
+
+TEST(ReadBopScene, CountsRotationsProjectedBeyondRoundingAsLmoStoresThem) {
+  // LM-O's scene_gt.json stores some rotations with few digits (image 708 of scene 2 deviates
+  // from SO(3) by 0.0137, as bop-info reported it): this one, with 2 decimals, deviates by
+  // 0.0163. Beside it, a rotation with 6 decimals (LINEMOD's usual) deviates by ~6e-7:
+  // projected, not counted.
+  testing::TempDir dir;
+  const fs::path scene_dir = dir / "000002";
+  WriteFileAtomically(scene_dir / "scene_camera.json", kLinemodSceneCamera);
+  const json gt = {
+      {"0",
+       {{{"obj_id", 1},
+         {"cam_R_m2c", {0.1, 1.0, 0.05, 0.57, -0.02, -0.83, -0.81, 0.1, -0.57}},
+         {"cam_t_m2c", {-105.36, -117.53, 1014.9}}},
+        {{"obj_id", 5},
+         {"cam_R_m2c", {0.0, -0.707107, 0.707107, 1.0, 0.0, 0.0, 0.0, 0.707107, 0.707107}},
+         {"cam_t_m2c", {10.0, 20.0, 900.0}}}}},
+      {"1", json::array()}};
+  WriteJsonFile(scene_dir / "scene_gt.json", gt);
+  const BopScene scene = ReadBopScene(scene_dir);
+  const BopRotationRepairs& repairs = scene.rotation_repairs();
+  EXPECT_EQ(repairs.count, 1);
+  EXPECT_NEAR(repairs.largest_deviation, 0.0163, 1e-4);
+  EXPECT_THAT(repairs.largest_where, HasSubstr("scene_gt.json (image 0, entry 0): cam_R_m2c"));
+  EXPECT_THAT(repairs.Describe(), AllOf(HasSubstr("1 rotation was not orthonormal"),
+                                        HasSubstr("projected onto SO(3)")));
+  // The projection is a rotation close to the stored matrix.
+  for (const BopGtEntry& entry : scene.image(0).gt) {
+    EXPECT_LE(geometry::RotationDeviation(entry.X_CO.rotation()), kOrthonormalityTolerance);
   }
 }
 
@@ -611,7 +646,8 @@ TEST(ReadBopScene, RejectsBadInputNamingFileImageAndField) {
           "scene_gt.json",
           R"({"0": [], "1": [{"obj_id": 2, "cam_R_m2c": [1,0,0,0,1,0,0,0,1], "cam_t_m2c": [0,0,1]},
                                        {"obj_id": 2, "cam_R_m2c": [1,0,0,0,1,0,0,0,-1], "cam_t_m2c": [0,0,1]}]})"),
-      HasSubstr("scene_gt.json (image 1, entry 1): field \"cam_R_m2c\": is not a rotation"));
+      AllOf(HasSubstr("scene_gt.json (image 1, entry 1): field \"cam_R_m2c\": is not a rotation"),
+            HasSubstr("determinant is -1, negative (a reflection)")));
   // Wrong types.
   EXPECT_THAT(
       ReadErrorWith(

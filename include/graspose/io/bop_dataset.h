@@ -16,8 +16,11 @@
 //  - BOP's R_m2c, t_m2c map model points into the camera: p_C = R_m2c p_O + t_m2c, so they are
 //    X_CO. Likewise R_w2c, t_w2c are X_CW.
 //  - Rotations read from disk are projected onto SO(3): real BOP files store 6-8 decimals, so
-//    they are slightly non-orthonormal. A matrix farther than kBopMaxRotationDeviation from
-//    SO(3) is rejected as corrupt.
+//    they are slightly non-orthonormal, and some ground truth (LM-O's) deviates by ~1e-2.
+//    Rotations that deviate more than rounding explains (kBopRoundingDeviation) are counted
+//    (BopRotationRepairs) and reported in one warning per file; a matrix farther than
+//    kBopMaxRotationDeviation from SO(3), or with a negative determinant (a reflection), is
+//    rejected as corrupt.
 //  - Rotations are written with the shortest decimal text that reads back to the same double
 //    (at most 17 significant digits), translations in mm the same way.
 //  - Reading is lenient about what the format allows (integers written as 5.0, extra keys that
@@ -29,6 +32,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <cstdint>
 #include <filesystem>
 #include <map>
 #include <optional>
@@ -42,9 +46,39 @@
 namespace graspose::io {
 
 /// Largest accepted deviation from SO(3) of a rotation read from a BOP file: max-abs entry of
-/// R^T R - I and |det R - 1|. Files written with 6 decimals deviate by ~1e-6; 1e-2 still
-/// projects to a sensible rotation while a transposed-by-mistake or scaled matrix fails.
-inline constexpr double kBopMaxRotationDeviation = 1e-2;
+/// R^T R - I and |det R - 1|. Files written with 6 decimals deviate by ~1e-6, LM-O's ground
+/// truth by up to ~1.4e-2 (image 708 of scene 2, a rotation stored with few digits); 0.1 still
+/// projects to a rotation within ~3 degrees of the matrix, while a scaled matrix, a sheared
+/// one or a reflection fails.
+inline constexpr double kBopMaxRotationDeviation = 0.1;
+
+/// Deviation from SO(3) that rounding to 6 decimals cannot explain (it gives at most ~3e-6):
+/// rotations deviating more are projected too, but counted and reported.
+inline constexpr double kBopRoundingDeviation = 1e-5;
+
+/// Rotations a reader projected onto SO(3) that deviated more than kBopRoundingDeviation.
+struct BopRotationRepairs {
+  /// How many.
+  int64_t count = 0;
+  /// The largest deviation among them (0 when count is 0).
+  double largest_deviation = 0.0;
+  /// Where the largest one was ("scene_gt.json (image 708, entry 1): cam_R_m2c").
+  std::string largest_where;
+
+  /// Records one projected rotation.
+  void Add(double deviation, const std::string& where);
+  /// Adds another file's counts.
+  void Merge(const BopRotationRepairs& other);
+  /// "3 rotations were not orthonormal and were projected onto SO(3) (largest deviation
+  /// 0.0137 at ...)", for warnings.
+  std::string Describe() const;
+};
+
+/// Why a 3x3 matrix read from a BOP file is not accepted as a rotation (see
+/// kBopMaxRotationDeviation), as the text after the field name; nullopt when it is accepted.
+/// Its deviation (max |R^T R - I|, |det R - 1|; infinite for non-finite entries) goes to
+/// `deviation`.
+std::optional<std::string> BopRotationProblem(const Eigen::Matrix3d& R, double* deviation);
 
 /// Largest id that fits BOP's 6-digit file names.
 inline constexpr int kBopMaxId = 999999;
@@ -91,7 +125,8 @@ struct BopObjectInfo {
 /// Reads models_info.json: object id -> info. Throws std::runtime_error if the file cannot be
 /// read and std::invalid_argument naming the file, object id and field for bad content
 /// (malformed JSON, missing or mistyped field, a key that is not an id, a symmetry rotation
-/// farther than kBopMaxRotationDeviation from SO(3), a non-positive diameter).
+/// rejected by BopRotationProblem, a non-positive diameter). Symmetry rotations that were
+/// projected (BopRotationRepairs) are reported in one warning.
 std::map<int, BopObjectInfo> ReadBopModelsInfo(const std::filesystem::path& path);
 
 /// Writes models_info.json atomically. Throws std::invalid_argument if a map key differs from
@@ -211,7 +246,7 @@ class BopScene {
   /// id) if an image's gt_info size differs from its gt size, or only some images have
   /// gt_info, or an id is out of range.
   BopScene(std::filesystem::path scene_dir, int scene_id, std::map<int, BopImageEntry> images,
-           bool has_gt);
+           bool has_gt, BopRotationRepairs rotation_repairs = {});
 
   /// The scene folder.
   const std::filesystem::path& scene_dir() const { return scene_dir_; }
@@ -222,6 +257,9 @@ class BopScene {
   bool has_gt() const { return has_gt_; }
   /// True when the folder has scene_gt_info.json (every image's gt_info is then set).
   bool has_gt_info() const { return has_gt_info_; }
+  /// The rotations of scene_camera.json and scene_gt.json that reading projected onto SO(3)
+  /// beyond rounding (see kBopRoundingDeviation).
+  const BopRotationRepairs& rotation_repairs() const { return rotation_repairs_; }
 
   /// All images, by id (ascending).
   const std::map<int, BopImageEntry>& images() const { return images_; }
@@ -251,13 +289,16 @@ class BopScene {
   std::map<int, BopImageEntry> images_;
   bool has_gt_;
   bool has_gt_info_;
+  BopRotationRepairs rotation_repairs_;
 };
 
 /// Reads scene_camera.json (required), scene_gt.json and scene_gt_info.json (optional) of
 /// `scene_dir`, whose name must be the scene id in 6 digits ("000001"). The files must agree:
 /// scene_gt.json has the same image ids as scene_camera.json, scene_gt_info.json the same ids
 /// and list lengths as scene_gt.json. Throws std::runtime_error if a file cannot be read and
-/// std::invalid_argument naming the file, image id, entry and field for bad content.
+/// std::invalid_argument naming the file, image id, entry and field for bad content. Rotations
+/// projected beyond rounding are counted in BopScene::rotation_repairs() and reported in one
+/// warning per scene.
 BopScene ReadBopScene(const std::filesystem::path& scene_dir);
 
 /// Writes a scene incrementally: add images, Flush() now and then (a checkpoint), and a job

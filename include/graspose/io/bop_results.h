@@ -36,9 +36,10 @@ void WriteBopResultsCsv(const std::filesystem::path& path,
                         const std::vector<PosePrediction>& predictions);
 
 /// Reads a BOP results CSV (the header line is required; fields may be quoted or not; blank
-/// lines are skipped; rotations are projected onto SO(3) and rejected beyond
-/// io::kBopMaxRotationDeviation, as BOP scene files are). Throws std::runtime_error if the file
-/// cannot be read, std::invalid_argument naming the file, line number and field for bad content.
+/// lines are skipped; rotations are projected onto SO(3), counted in one warning beyond
+/// rounding and rejected as BopRotationProblem says, as BOP scene files are). Throws
+/// std::runtime_error if the file cannot be read, std::invalid_argument naming the file, line
+/// number and field for bad content.
 std::vector<PosePrediction> ReadBopResultsCsv(const std::filesystem::path& path);
 
 }  // namespace graspose::io

@@ -40,6 +40,9 @@ void ObjectConfig::ValidateOrThrow() const {
   GRASPOSE_CHECK_ARG(dimensions_m.maxCoeff() <= 10.0,
                      "dimensions_m (" << dimensions_m.transpose()
                                       << ") is over 10 m: give the dimensions in metres");
+  GRASPOSE_CHECK_ARG(
+      !box_min_m || (IsFinite(*box_min_m) && box_min_m->cwiseAbs().maxCoeff() <= 10.0),
+      "box_min_m (" << box_min_m->transpose() << ") must be three finite lengths within 10 m");
   GRASPOSE_CHECK_ARG(std::isfinite(mesh_scale_to_m) && mesh_scale_to_m > 0,
                      "mesh_scale_to_m (" << mesh_scale_to_m << ") must be finite and positive");
   for (size_t i = 0; i < grasps.size(); ++i) {
@@ -59,6 +62,12 @@ void ObjectConfig::ValidateOrThrow() const {
 }
 
 geometry::Box3 ObjectConfig::Box() const {
+  if (box_min_m.has_value()) {
+    geometry::Box3 box;
+    box.min_O = *box_min_m;
+    box.max_O = *box_min_m + dimensions_m;
+    return box;
+  }
   return geometry::Box3::FromDimensions(dimensions_m.x(), dimensions_m.y(), dimensions_m.z(),
                                         geometry::BoxOrigin::kBottomCentre);
 }
@@ -85,6 +94,7 @@ nlohmann::json ToJson(const ObjectConfig& object) {
                          {"symmetric", object.symmetric},
                          {"mesh_scale_to_m", object.mesh_scale_to_m}};
   if (object.mesh) json["mesh"] = object.mesh->string();
+  if (object.box_min_m) json["box_min_m"] = ToArray(*object.box_min_m);
   json["grasps"] = nlohmann::json::array();
   for (const GraspSpec& grasp : object.grasps) {
     json["grasps"].push_back({{"name", grasp.name},
@@ -101,6 +111,9 @@ ObjectConfig ObjectConfigFromJson(const nlohmann::json& json, const std::string&
   object.name = fields.Required<std::string>("name");
   fields.ReadIfPresent("obj_id", &object.obj_id);
   object.dimensions_m = ToVector(fields.Required<std::array<double, 3>>("dimensions_m"));
+  if (auto box_min = fields.Optional<std::array<double, 3>>("box_min_m")) {
+    object.box_min_m = ToVector(*box_min);
+  }
   fields.ReadIfPresent("symmetric", &object.symmetric);
   if (auto mesh = fields.Optional<std::string>("mesh")) object.mesh = *mesh;
   fields.ReadIfPresent("mesh_scale_to_m", &object.mesh_scale_to_m);
@@ -131,6 +144,26 @@ ObjectConfig ReadObjectFile(const std::filesystem::path& path) {
 void WriteObjectFile(const std::filesystem::path& path, const ObjectConfig& object) {
   object.ValidateOrThrow();
   io::WriteJsonFile(path, ToJson(object));
+}
+
+ObjectConfig ObjectFromBopModel(const io::BopObjectInfo& model, const std::string& name,
+                                const std::optional<std::filesystem::path>& mesh) {
+  GRASPOSE_CHECK_ARG(model.size_m.minCoeff() > 0,
+                     "BOP model " << model.obj_id << ": its box (size_x/y/z "
+                                  << model.size_m.transpose()
+                                  << " m) has a zero side; the object needs a 3D box");
+  ObjectConfig object;
+  object.name = name;
+  object.obj_id = model.obj_id;
+  object.dimensions_m = model.size_m;
+  object.box_min_m = model.min_m;
+  object.symmetric = model.IsSymmetric();
+  if (mesh.has_value()) {
+    object.mesh = *mesh;
+    object.mesh_scale_to_m = 1e-3;  // BOP models are in millimetres.
+  }
+  object.ValidateOrThrow();
+  return object;
 }
 
 }  // namespace graspose::rigid

@@ -173,6 +173,54 @@ TEST_F(CliApeTest, BadInputsAreOneLineUserErrors) {
   EXPECT_THAT(run.err, HasSubstr("no BOP scenes"));
 }
 
+// A dataset as BOP ships LINEMOD and LM-O: several objects per image, no masks, millimetre
+// meshes with vertex colours, the models' origin at their centre. bop-info reads it and writes
+// the object files; train learns one object among its neighbours; eval scores it with the mesh.
+TEST(CliBop, LinemodLayoutWithoutMasksTrainsAndEvaluates) {
+  testing::TempDir dir;
+  const std::string root = (dir / "lm").string();
+  testing::WriteSyntheticLinemodDataset(root, 12, 4, 5);
+  RunResult run = RunCli("bop-info --input " + root +
+                         " --split train --check-files --json "
+                         "--write-objects " +
+                         (dir / "objects").string());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const nlohmann::json info = nlohmann::json::parse(run.out);
+  EXPECT_EQ(info.at("images"), 12);
+  EXPECT_EQ(info.at("missing_rgb"), 0);
+  EXPECT_EQ(info.at("projected_rotations"), 0);
+  EXPECT_EQ(info.at("instances_per_object"), nlohmann::json({{"1", 12}, {"2", 12}, {"3", 12}}));
+  EXPECT_EQ(info.at("object_files").size(), 3u);
+  // The object file keeps the model's centred box and finds the mesh (mm) beside models_info.
+  const rigid::ObjectConfig object = rigid::ReadObjectFile(dir / "objects" / "obj_000002.json");
+  EXPECT_EQ(object.obj_id, 2);
+  EXPECT_TRUE(object.box_min_m.has_value());
+  EXPECT_NEAR(object.Box().Centre().norm(), 0.0, 1e-12);
+  EXPECT_NEAR(object.Box().Size().z(), 0.08, 1e-12);
+  ASSERT_TRUE(object.mesh.has_value());
+  EXPECT_TRUE(std::filesystem::exists(*object.mesh));
+  EXPECT_DOUBLE_EQ(object.mesh_scale_to_m, 1e-3);
+
+  const std::string tiny = (dir / "tiny.json").string();
+  io::WriteJsonFile(tiny, rigid::ToJson(testing::TinyApeTrainConfig(4)));
+  run = RunCli("train --input " + root + "/train --object " +
+               (dir / "objects" / "obj_000002.json").string() + " --config " + tiny + " --out " +
+               (dir / "model").string() + " --quiet --json");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const nlohmann::json trained = nlohmann::json::parse(run.out);
+  EXPECT_EQ(trained.at("stop_reason"), "completed");
+  EXPECT_EQ(trained.at("train_images").get<int>() + trained.at("val_images").get<int>(), 12);
+
+  run = RunCli("eval --model " + (dir / "model").string() + " --ground-truth " + root +
+               "/test --out " + (dir / "eval").string() + " --quiet --json");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const std::string report = io::ReadFileToString(dir / "eval" / "eval.json");
+  EXPECT_THAT(report, HasSubstr("\"model_points_source\": \"mesh\""));
+  // Only object 2 is scored: 4 test images, one instance each.
+  const nlohmann::json eval = nlohmann::json::parse(report);
+  EXPECT_THAT(eval.dump(), HasSubstr("\"instances\":4"));
+}
+
 // The main job at its smallest: every stage runs, the report has the tables, and a rerun
 // skips the finished stages.
 TEST(CliDemo, RunsEveryStageAndResumes) {

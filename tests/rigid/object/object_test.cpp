@@ -7,11 +7,13 @@
 #include <nlohmann/json.hpp>
 
 #include "graspose/io/atomic_file.h"
+#include "support/common/error_messages.h"
 #include "support/common/temp_dir.h"
 
 namespace graspose::rigid {
 namespace {
 
+using graspose::testing::MessageOf;
 using ::testing::HasSubstr;
 
 // Round trips are exact: JSON numbers are written with the shortest text that reads back.
@@ -48,6 +50,42 @@ TEST(Object, BoxSitsOnTheContactPoint) {
   EXPECT_EQ(box.max_O, Eigen::Vector3d(0.03, 0.09, 0.20));
   EXPECT_NEAR(Drill().BoxDiameter(), std::sqrt(0.06 * 0.06 + 0.18 * 0.18 + 0.2 * 0.2),
               kArithmeticTolerance);
+}
+
+TEST(Object, BopModelKeepsItsCentredBoxAndSymmetry) {
+  // LINEMOD's eggbox (models_info.json, mm): origin at the model's centre, a symmetry.
+  io::BopObjectInfo model;
+  model.obj_id = 10;
+  model.diameter_m = 0.164628;
+  model.min_m = Eigen::Vector3d(-0.0751, -0.0535, -0.0348);
+  model.size_m = Eigen::Vector3d(0.1502, 0.1070, 0.0696);
+  model.symmetries_discrete.push_back(geometry::RigidTransform(
+      Eigen::Matrix3d(Eigen::Vector3d(-1, -1, 1).asDiagonal()), Eigen::Vector3d::Zero()));
+  const ObjectConfig object = ObjectFromBopModel(model, "eggbox", std::nullopt);
+  EXPECT_EQ(object.obj_id, 10);
+  EXPECT_TRUE(object.symmetric);
+  EXPECT_FALSE(object.mesh.has_value());
+  EXPECT_NEAR((object.Box().min_O - model.min_m).norm(), 0.0, kArithmeticTolerance);
+  EXPECT_NEAR((object.Box().Size() - model.size_m).norm(), 0.0, kArithmeticTolerance);
+  // The box's corner round-trips through the file.
+  const ObjectConfig back = ObjectConfigFromJson(ToJson(object), "eggbox.json");
+  ASSERT_TRUE(back.box_min_m.has_value());
+  EXPECT_EQ(*back.box_min_m, *object.box_min_m);
+  // With a mesh, BOP's millimetres.
+  EXPECT_DOUBLE_EQ(ObjectFromBopModel(model, "eggbox", "obj_000010.ply").mesh_scale_to_m, 1e-3);
+  // A flat model has no 3D box; obj_id 0 is not an object file's id.
+  model.size_m.z() = 0;
+  EXPECT_THAT(
+      MessageOf<std::invalid_argument>([&] { ObjectFromBopModel(model, "eggbox", std::nullopt); }),
+      HasSubstr("has a zero side"));
+  model.size_m.z() = 0.07;
+  model.obj_id = 0;
+  EXPECT_THAT(
+      MessageOf<std::invalid_argument>([&] { ObjectFromBopModel(model, "eggbox", std::nullopt); }),
+      HasSubstr("obj_id (0)"));
+  nlohmann::json json = ToJson(object);
+  json["box_min_m"] = {0.0, 0.0, 20.0};
+  EXPECT_THAT(ErrorOf(json), HasSubstr("box_min_m"));
 }
 
 TEST(Object, JsonRoundTrip) {

@@ -27,6 +27,24 @@ camera::Intrinsics SyntheticApeCamera();
 /// the object's models/models_info.json beside the split (in its parent folder).
 void WriteSyntheticApeSplit(const std::filesystem::path& split_dir, int images, uint64_t seed);
 
+/// A dataset laid out as BOP ships LINEMOD and LM-O, written by WriteSyntheticLinemodDataset:
+/// root/models/models_info.json and obj_00000N.ply (mm, vertex colours, origin at the box's
+/// centre), root/train/000001 and root/test/000002 with rgb/, scene_camera.json, scene_gt.json
+/// and scene_gt_info.json but no masks; every image shows all three objects side by side.
+struct SyntheticLinemod {
+  /// The three objects (ids 1, 2, 3), boxes centred on their origin.
+  static constexpr int kObjects = 3;
+  /// Their sizes (m).
+  static Eigen::Vector3d Size(int obj_id);
+  /// The camera: 128 x 96 px, f = 120 px.
+  static camera::Intrinsics Camera();
+};
+
+/// Writes the dataset of SyntheticLinemod into `root`, with `train_images` and `test_images`
+/// images (seed-driven poses at 0.5-0.6 m).
+void WriteSyntheticLinemodDataset(const std::filesystem::path& root, int train_images,
+                                  int test_images, uint64_t seed);
+
 /// A training config small enough for tests: crop 32 px, detector 64 x 48, ResNet-18 of base
 /// width 4, hourglasses of 8 channels; `steps` steps of batch 4 on 1 thread and 1 worker.
 rigid::ApeTrainConfig TinyApeTrainConfig(int64_t steps);

@@ -7,13 +7,17 @@
 //
 // Object frame O: origin at the contact point between the object and the board centre, x along
 // the width W, y along the length L, z up along the height H (docs/notation.md). The object's
-// box is therefore [-W/2, W/2] x [-L/2, L/2] x [0, H].
+// box is therefore [-W/2, W/2] x [-L/2, L/2] x [0, H]. Models of BOP datasets have their origin
+// elsewhere (LINEMOD's at the model's centre): "box_min_m" then gives the box's lower corner,
+// and ObjectFromBopModel writes it from models_info.json.
 //
 // Object file (JSON; unknown fields are rejected):
 //   {
 //     "name": "drill",                    // required; letters, digits, '-' and '_'
 //     "obj_id": 1,                        // BOP object id, in [1, 999999] (default 1)
 //     "dimensions_m": [0.06, 0.18, 0.20], // required: W, L, H in metres, each > 0
+//     "box_min_m": [-0.03, -0.09, -0.1],  // optional: the box's lower corner in O (m);
+//                                         // default [-W/2, -L/2, 0]
 //     "symmetric": false,                 // true: evaluate with ADD-S (default false)
 //     "mesh": "drill.ply",                // optional PLY, relative to this file's folder
 //     "mesh_scale_to_m": 0.001,           // mesh units to metres (default 1)
@@ -33,6 +37,7 @@
 
 #include "graspose/geometry/box.h"
 #include "graspose/geometry/rigid_transform.h"
+#include "graspose/io/bop_dataset.h"
 
 namespace graspose::rigid {
 
@@ -57,6 +62,9 @@ struct ObjectConfig {
   int obj_id = 1;
   /// Width (x), length (y) and height (z) of the object's box (m), each finite and > 0.
   Eigen::Vector3d dimensions_m = Eigen::Vector3d::Zero();
+  /// The box's lower corner in O (m), finite, |entry| <= 10; nullopt: [-W/2, -L/2, 0], the
+  /// bottom-centre origin of graspose's capture.
+  std::optional<Eigen::Vector3d> box_min_m;
   /// Evaluate with ADD-S rather than ADD.
   bool symmetric = false;
   /// Optional mesh (PLY); resolved against the object file's folder when read from a file.
@@ -68,7 +76,8 @@ struct ObjectConfig {
 
   /// Throws std::invalid_argument naming the field and value if anything is out of range.
   void ValidateOrThrow() const;
-  /// The object's box in O: [-W/2, W/2] x [-L/2, L/2] x [0, H].
+  /// The object's box in O: [-W/2, W/2] x [-L/2, L/2] x [0, H], or from box_min_m to
+  /// box_min_m + (W, L, H).
   geometry::Box3 Box() const;
   /// The box diameter (its space diagonal, m): the ADD threshold base without a mesh.
   double BoxDiameter() const { return Box().Diameter(); }
@@ -103,5 +112,12 @@ ObjectConfig ObjectConfigFromJson(const nlohmann::json& json, const std::string&
 ObjectConfig ReadObjectFile(const std::filesystem::path& path);
 /// Writes an object file atomically.
 void WriteObjectFile(const std::filesystem::path& path, const ObjectConfig& object);
+
+/// The object file of a BOP dataset's model: `name`, the model's id, its box (dimensions and
+/// lower corner) from models_info.json, symmetric when the model lists a symmetry, and `mesh`
+/// (BOP models are in mm: mesh_scale_to_m 0.001) when given. Throws std::invalid_argument
+/// when the model's box has a zero side or the result fails ValidateOrThrow (e.g. obj_id 0).
+ObjectConfig ObjectFromBopModel(const io::BopObjectInfo& model, const std::string& name,
+                                const std::optional<std::filesystem::path>& mesh);
 
 }  // namespace graspose::rigid
