@@ -19,6 +19,7 @@ packages=(
   libosmesa6-dev           # offscreen OpenGL for MuJoCo rendering without a display
   libnanoflann-dev         # k-d tree for ADD-S nearest neighbours
   libtorch-dev             # the learned models (PyTorch C++ 1.13)
+  libgloo-dev              # headers of the Gloo library libtorch's c10d uses (train --world-size)
   libopenblas0-openmp      # fast BLAS; Debian's default reference BLAS is slow
   python3-torch            # bench/ape_torch_compare.py: side-by-side with graspose
   googletest libgtest-dev libgmock-dev libbenchmark-dev  # tests and benchmarks

@@ -35,4 +35,10 @@ std::string FormatDuration(double seconds) {
   return text;
 }
 
+std::string Fnv1a::Hex() const {
+  char text[20];
+  std::snprintf(text, sizeof(text), "%016llx", static_cast<unsigned long long>(hash_));
+  return text;
+}
+
 }  // namespace graspose::core

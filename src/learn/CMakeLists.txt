@@ -24,5 +24,5 @@ graspose_module(NAME learn_base
   PRIVATE_DEPS opencv_core opencv_imgproc)
 graspose_module(NAME learn
   SOURCES checkpoint.cpp heatmap.cpp hourglass.cpp resnet.cpp rotation_layers.cpp
-          torch_setup.cpp training_loop.cpp image_tensor.cpp
+          torch_setup.cpp training_loop.cpp image_tensor.cpp distributed.cpp
   PUBLIC_DEPS graspose::learn_base ${TORCH_LIBRARIES} opencv_core)

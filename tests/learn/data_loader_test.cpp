@@ -73,6 +73,47 @@ TEST(DataLoader, SameBatchesForAnyWorkerCount) {
   }
 }
 
+TEST(DataLoader, ShardsTogetherMakeTheWholeBatch) {
+  // Three ranks' parts of every batch, side by side, are the batch one loader makes: the same
+  // indices in the same order with the same generators.
+  constexpr int64_t kSize = 50;
+  constexpr uint64_t kSeed = 3;
+  DataLoaderConfig config = Config(12, 1, 2);
+  config.drop_last = true;
+  DataLoader<Sample, Batch> whole(kSize, kSeed, config, MakeSample, Collate);
+  const std::vector<Batch> expected = RunEpoch(whole, 1);
+  ASSERT_EQ(expected.size(), 4u);  // floor(50 / 12)
+  std::vector<std::vector<Batch>> parts;
+  for (int rank = 0; rank < 3; ++rank) {
+    DataLoader<Sample, Batch> shard(kSize, kSeed, config, MakeSample, Collate, DataShard{3, rank});
+    parts.push_back(RunEpoch(shard, 1));
+    ASSERT_EQ(parts.back().size(), expected.size());
+  }
+  for (size_t b = 0; b < expected.size(); ++b) {
+    Batch joined;
+    for (const std::vector<Batch>& rank_batches : parts) {
+      EXPECT_EQ(rank_batches[b].size(), 4u);
+      joined.insert(joined.end(), rank_batches[b].begin(), rank_batches[b].end());
+    }
+    EXPECT_TRUE(SameBatches({joined}, {expected[b]})) << "batch " << b;
+  }
+  // A batch that does not cut evenly, a short last batch, a shard that is not a part.
+  EXPECT_THAT(LearnMessageOf<std::invalid_argument>([&] {
+                DataLoader<Sample, Batch>(kSize, kSeed, config, MakeSample, Collate, {5, 0});
+              }),
+              HasSubstr("multiple of the shard count (5)"));
+  DataLoaderConfig ragged = config;
+  ragged.drop_last = false;
+  EXPECT_THAT(LearnMessageOf<std::invalid_argument>([&] {
+                DataLoader<Sample, Batch>(kSize, kSeed, ragged, MakeSample, Collate, {3, 1});
+              }),
+              HasSubstr("needs drop_last"));
+  EXPECT_THAT(LearnMessageOf<std::invalid_argument>([&] {
+                DataLoader<Sample, Batch>(kSize, kSeed, config, MakeSample, Collate, {3, 3});
+              }),
+              HasSubstr("shard 3 of 3"));
+}
+
 TEST(DataLoader, SampleGeneratorsDependOnlyOnSeedEpochAndIndex) {
   DataLoader<Sample, Batch> loader(20, 3, Config(4, 2, 2), MakeSample, Collate);
   for (const int64_t epoch : {0, 5}) {

@@ -24,6 +24,7 @@ struct TrainOptions {
   int64_t steps = 0;
   int batch_size = 0;
   int64_t seed = -1;
+  learn::DistributedConfig distributed;
 };
 
 }  // namespace
@@ -47,7 +48,14 @@ Command RegisterTrainCommand(CLI::App& parent, GlobalOptions& options) {
       "Rerunning with the same --out resumes an interrupted run exactly. The model folder holds\n"
       "model/ (best weights), checkpoint/, metrics.jsonl and training_curve.png. Config fields\n"
       "(--config FILE): see rigid/ape_config.h ApeTrainConfig (preset, network, loss, data,\n"
-      "steps, batch_size, schedule, ...).");
+      "steps, batch_size, micro_batches, schedule, ...).\n"
+      "Data-parallel training over N processes or machines (each with the data and its own\n"
+      "--out; rank 0's holds the model), e.g. on two machines:\n"
+      "  host-a$ graspose train ... --out models/drill --world-size 2 --rank 0 --master "
+      "host-a:29500\n"
+      "  host-b$ graspose train ... --out models/drill --world-size 2 --rank 1 --master "
+      "host-a:29500\n"
+      "--batch-size is per rank: a step learns from N x batch_size samples.");
   command.app
       ->add_option("--input", settings->inputs,
                    "Labelled data: capture output folders (their train/ split) or BOP splits; "
@@ -68,6 +76,20 @@ Command RegisterTrainCommand(CLI::App& parent, GlobalOptions& options) {
                           "Folder of background images (default: procedural backgrounds)");
   command.app->add_option("--device", settings->device, "auto (default), cpu, cuda or cuda:N");
   command.app->add_option("--seed", settings->seed, "Seed of the weights and data draws");
+  command.app
+      ->add_option("--world-size", settings->distributed.world_size,
+                   "Processes of a data-parallel run (default 1: this one alone)")
+      ->check(CLI::Range(1, 1024));
+  command.app->add_option("--rank", settings->distributed.rank,
+                          "This process's rank in [0, world size); rank 0 hosts the rendezvous");
+  command.app
+      ->add_option("--master", settings->distributed.master,
+                   "HOST:PORT of rank 0 as the other ranks reach it (rank 0 listens on PORT)")
+      ->capture_default_str();
+  command.app
+      ->add_option("--timeout", settings->distributed.timeout_s,
+                   "Seconds to wait for the other ranks to join and to answer")
+      ->capture_default_str();
   AddGlobalFlags(*command.app, options);
   DescribeThreads(*command.app, kTrainingThreadsHelp);
   command.run = [settings, &options] {
@@ -87,8 +109,10 @@ Command RegisterTrainCommand(CLI::App& parent, GlobalOptions& options) {
     for (const std::string& input : settings->inputs) splits.push_back(TrainingSplitOf(input));
     core::ProgressOptions progress;
     progress.quiet = options.quiet;
-    const rigid::ApeTrainSummary summary = rigid::TrainApe(
-        splits, rigid::ReadObjectFile(settings->object), config, settings->out, progress);
+    settings->distributed.ValidateOrThrow();
+    const rigid::ApeTrainSummary summary =
+        rigid::TrainApe(splits, rigid::ReadObjectFile(settings->object), config, settings->out,
+                        progress, settings->distributed);
     CommandResult result;
     result.data = rigid::ToJson(summary);
     std::ostringstream text;
@@ -99,6 +123,11 @@ Command RegisterTrainCommand(CLI::App& parent, GlobalOptions& options) {
          << summary.best.position_error_cm << " cm, rotation " << summary.best.rotation_error_deg
          << " deg, 5cm/5deg " << 100.0 * summary.best.rate_5cm5deg << "%; model in "
          << (fs::path(settings->out) / rigid::kApeModelDir).string();
+    if (settings->distributed.enabled()) {
+      text << "\nrank " << settings->distributed.rank << " of " << settings->distributed.world_size
+           << (settings->distributed.rank == 0 ? " (the model is here)"
+                                               : " (rank 0's folder holds the model)");
+    }
     if (summary.stop_reason == "interrupted") {
       text << "\ninterrupted: rerun the same command to continue";
     }

@@ -3,7 +3,9 @@
 #pragma once
 
 #include <chrono>
+#include <cstdint>
 #include <string>
+#include <string_view>
 
 namespace graspose::core {
 
@@ -17,6 +19,26 @@ std::string Percent(double fraction);
 /// A duration for humans: "42s", "3m05s", "1h02m" (whole seconds; "?" when negative or not
 /// finite).
 std::string FormatDuration(double seconds);
+
+/// FNV-1a, 64 bits, over texts fed in turn: a fingerprint to tell data or configs apart (not
+/// a cryptographic hash).
+class Fnv1a {
+ public:
+  /// Mixes `text` in.
+  void Mix(std::string_view text) {
+    for (const unsigned char c : text) {
+      hash_ ^= c;
+      hash_ *= 1099511628211ull;
+    }
+  }
+  /// The hash so far.
+  uint64_t value() const { return hash_; }
+  /// The hash as 16 hexadecimal digits.
+  std::string Hex() const;
+
+ private:
+  uint64_t hash_ = 1469598103934665603ull;
+};
 
 /// A steady-clock duration in seconds.
 inline double Seconds(std::chrono::steady_clock::duration duration) {

@@ -54,6 +54,18 @@ struct DataLoaderConfig {
   void ValidateOrThrow() const;
 };
 
+/// The part of every batch a loader makes, for data-parallel training (learn/distributed.h):
+/// each batch of batch_size samples is cut into `count` equal, consecutive parts and the loader
+/// makes part `index`. The order and the samples' generators stay those of the whole batch, so
+/// the parts of all ranks together are the batch one loader would make.
+struct DataShard {
+  /// Parts per batch, >= 1; batch_size must be a multiple, and drop_last must be set when
+  /// count > 1 (a short last batch does not cut evenly).
+  int count = 1;
+  /// This loader's part, in [0, count).
+  int index = 0;
+};
+
 /// Names every field of a DataLoaderConfig for the config archives (io/config_archive.h).
 template <typename Archive>
 void Serialize(Archive& archive, DataLoaderConfig& config);
@@ -119,13 +131,15 @@ class DataLoader {
   /// Turns the samples of one batch, in batch order, into a Batch.
   using CollateFn = std::function<Batch(std::vector<Sample> samples)>;
 
-  /// A loader over `dataset_size` (>= 1) samples. Throws std::invalid_argument for an invalid
-  /// config, dataset_size < 1, or empty functions. Nothing runs before StartEpoch().
+  /// A loader over `dataset_size` (>= 1) samples that makes part `shard` of every batch.
+  /// Throws std::invalid_argument for an invalid config or shard, dataset_size < 1, or empty
+  /// functions. Nothing runs before StartEpoch().
   DataLoader(int64_t dataset_size, uint64_t seed, const DataLoaderConfig& config, SampleFn sample,
-             CollateFn collate)
+             CollateFn collate, DataShard shard = {})
       : dataset_size_(dataset_size),
         seed_(seed),
         config_(Validated(config)),
+        shard_(shard),
         sample_(std::move(sample)),
         collate_(std::move(collate)),
         slots_(static_cast<size_t>(config_.prefetch_batches)),
@@ -135,6 +149,17 @@ class DataLoader {
     GRASPOSE_CHECK_ARG(sample_ && collate_,
                        "DataLoader: the sample and collate functions must "
                        "be set");
+    GRASPOSE_CHECK_ARG(shard_.count >= 1 && shard_.index >= 0 && shard_.index < shard_.count,
+                       "DataLoader: shard " << shard_.index << " of " << shard_.count
+                                            << " is not a part of the batch");
+    GRASPOSE_CHECK_ARG(config_.batch_size % shard_.count == 0,
+                       "DataLoader: batch_size (" << config_.batch_size
+                                                  << ") must be a multiple of the shard count ("
+                                                  << shard_.count << ")");
+    GRASPOSE_CHECK_ARG(shard_.count == 1 || config_.drop_last,
+                       "DataLoader: a batch cut into " << shard_.count
+                                                       << " parts needs drop_last (a short last "
+                                                          "batch does not cut evenly)");
   }
   DataLoader(const DataLoader&) = delete;
   DataLoader& operator=(const DataLoader&) = delete;
@@ -177,20 +202,25 @@ class DataLoader {
     return batch;
   }
 
-  /// The dataset indices of batch `batch` of the current epoch, in order (empty before the
-  /// first StartEpoch). Throws std::invalid_argument if `batch` is out of range.
+  /// The dataset indices of this loader's part of batch `batch` of the current epoch, in order
+  /// (empty before the first StartEpoch). Throws std::invalid_argument if `batch` is out of
+  /// range.
   std::vector<int64_t> BatchIndices(int64_t batch) const {
     GRASPOSE_CHECK_ARG(batch >= 0 && batch < batches_per_epoch(),
                        "DataLoader::BatchIndices: batch (" << batch << ") must be in [0, "
                                                            << batches_per_epoch() << ")");
     if (order_.empty()) return {};
-    const int64_t begin = batch * config_.batch_size;
-    const int64_t end = std::min(begin + config_.batch_size, dataset_size_);
+    const int64_t part = config_.batch_size / shard_.count;
+    const int64_t begin = batch * config_.batch_size + shard_.index * part;
+    const int64_t end =
+        std::min(shard_.count == 1 ? begin + config_.batch_size : begin + part, dataset_size_);
     return std::vector<int64_t>(order_.begin() + begin, order_.begin() + end);
   }
 
   /// The configuration.
   const DataLoaderConfig& config() const { return config_; }
+  /// The part of every batch this loader makes.
+  const DataShard& shard() const { return shard_; }
   /// Samples in the dataset.
   int64_t dataset_size() const { return dataset_size_; }
 
@@ -242,6 +272,7 @@ class DataLoader {
   int64_t dataset_size_;
   uint64_t seed_;
   DataLoaderConfig config_;
+  DataShard shard_;
   SampleFn sample_;
   CollateFn collate_;
   int64_t epoch_ = 0;

@@ -7,7 +7,13 @@
 //   1. the learning rate is set to schedule.At(s);
 //   2. task.Step(s) returns the loss to minimise and its named values; a value that is NaN or
 //      infinite stops the run with NonFiniteLossError naming it and the last good checkpoint;
-//   3. zero_grad, backward, optimizer step; s + 1 steps are taken;
+//   3. zero_grad, backward, optimizer step; s + 1 steps are taken. With micro_batches M > 1 the
+//      task's MicroStep(s, m, M) gives the losses of M parts of the batch in turn, each
+//      backward-passed with weight 1 / M, and the values logged are their means. In a
+//      data-parallel group (SetDistributed, learn/distributed.h) the values and the interrupt
+//      flag are averaged over the ranks before the finiteness check, the gradients after the
+//      backward pass, batch-norm statistics after the update; rank 0 validates and shares the
+//      metrics, and only rank 0 calls OnImprovement;
 //   4. every log_every steps (and at the last), the values' means since the last line are
 //      appended to the metrics log with the seconds per step spent waiting for data
 //      ("time_data_s"), in the forward pass ("time_forward_s") and in the backward pass and
@@ -39,6 +45,8 @@
 
 namespace graspose::learn {
 
+class DistributedGroup;
+
 /// When the loop steps, logs, validates, checkpoints and stops.
 struct TrainingLoopConfig {
   /// Optimizer steps of the whole run (a resumed run continues to this), >= 1.
@@ -57,6 +65,9 @@ struct TrainingLoopConfig {
   std::string early_stopping_metric = "val_loss";
   /// The progress bar's label.
   std::string label = "training";
+  /// Parts each step's batch is cut into (TrainingTask::MicroStep), in [1, 1024]; 1 calls
+  /// TrainingTask::Step.
+  int micro_batches = 1;
 
   /// Throws std::invalid_argument naming the field and its value when one is out of range.
   void ValidateOrThrow() const;
@@ -80,6 +91,10 @@ class TrainingTask {
   /// The losses of the batch of optimizer step `step` (0-based), with the module in training
   /// mode and the learning rate set.
   virtual TrainingStepLosses Step(int64_t step) = 0;
+  /// The losses of part `micro_batch` (in [0, micro_batches)) of step `step`'s batch, when the
+  /// loop's micro_batches > 1; called for the parts in order, each followed by its backward
+  /// pass. Default: throws core::InternalError (the task does not cut batches).
+  virtual TrainingStepLosses MicroStep(int64_t step, int micro_batch, int micro_batches);
   /// Validation after `step` steps: named metrics, logged as one line. Must leave the module
   /// in training mode.
   virtual std::map<std::string, double> Validate(int64_t step) = 0;
@@ -129,6 +144,11 @@ class TrainingLoop {
   /// train_time_s. Throws as LoadCheckpoint().
   CheckpointManifest Resume();
 
+  /// Trains as one rank of `group` (which outlives the loop); nullptr (the default) trains
+  /// alone. Set before Run(). The checkpoint records the world size, and Run() refuses to
+  /// resume one written with another.
+  void SetDistributed(DistributedGroup* group) { group_ = group; }
+
   /// Runs from the current step (0, or the resumed one) to config.steps or a stop.
   TrainingLoopResult Run(TrainingTask& task, const core::ProgressOptions& progress);
 
@@ -155,6 +175,8 @@ class TrainingLoop {
   double time_before_s_ = 0.0;
   bool resumed_ = false;
   bool have_checkpoint_ = false;
+  int resumed_world_size_ = 1;
+  DistributedGroup* group_ = nullptr;
   std::vector<MetricsEntry> entries_;
 };
 

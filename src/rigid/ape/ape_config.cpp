@@ -288,6 +288,10 @@ void ApeTrainConfig::ValidateOrThrow() const {
                      kWhere << "steps (" << steps << ") must lie in [1, 10^8]");
   GRASPOSE_CHECK_ARG(batch_size >= 1 && batch_size <= 4096,
                      kWhere << "batch_size (" << batch_size << ") must lie in [1, 4096]");
+  GRASPOSE_CHECK_ARG(micro_batches >= 1 && micro_batches <= 64 && batch_size % micro_batches == 0,
+                     kWhere << "micro_batches (" << micro_batches
+                            << ") must lie in [1, 64] and divide batch_size (" << batch_size
+                            << ")");
   GRASPOSE_CHECK_ARG(loader_workers >= 0 && loader_workers <= 64,
                      kWhere << "loader_workers (" << loader_workers << ") must lie in [0, 64]");
   schedule.ValidateOrThrow();
@@ -332,6 +336,7 @@ void Serialize(Archive& a, ApeTrainConfig& c) {
   a.Object("data", c.data);
   a.Field("steps", c.steps);
   a.Field("batch_size", c.batch_size);
+  a.Field("micro_batches", c.micro_batches);
   a.Field("loader_workers", c.loader_workers);
   a.Object("schedule", c.schedule);
   a.Field("weight_decay", c.weight_decay);

@@ -12,6 +12,7 @@
 #include <utility>
 
 #include "graspose/core/error.h"
+#include "graspose/core/format.h"
 #include "graspose/core/progress.h"
 #include "graspose/geometry/rotation.h"
 #include "graspose/io/bop_dataset.h"
@@ -151,13 +152,7 @@ void SplitTrainVal(const std::vector<ApeImageRecord>& records, double val_fracti
 
 std::string FingerprintRecords(const std::vector<ApeImageRecord>& records) {
   // FNV-1a over a canonical text of every record.
-  uint64_t hash = 1469598103934665603ull;
-  auto mix = [&hash](const std::string& text) {
-    for (const unsigned char c : text) {
-      hash ^= c;
-      hash *= 1099511628211ull;
-    }
-  };
+  core::Fnv1a hash;
   for (const ApeImageRecord& record : records) {
     std::ostringstream text;
     text.precision(9);
@@ -169,12 +164,9 @@ std::string FingerprintRecords(const std::vector<ApeImageRecord>& records) {
     for (int i = 0; i < 9; ++i) text << ' ' << record.X_CO.rotation()(i / 3, i % 3);
     text << ' ' << record.box.x_min << ' ' << record.box.y_min << ' ' << record.box.x_max << ' '
          << record.box.y_max << ';';
-    mix(text.str());
+    hash.Mix(text.str());
   }
-  char out[40];
-  std::snprintf(out, sizeof(out), "%zu-%016llx", records.size(),
-                static_cast<unsigned long long>(hash));
-  return out;
+  return std::to_string(records.size()) + "-" + hash.Hex();
 }
 
 // ---------------------------------------------------------------------------------------------

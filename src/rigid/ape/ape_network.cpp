@@ -115,6 +115,26 @@ ApeBatch ApeBatch::To(const c10::Device& device) const {
   return out;
 }
 
+ApeBatch ApeBatch::Slice(int64_t begin, int64_t end) const {
+  GRASPOSE_CHECK_ARG(
+      begin >= 0 && begin < end && end <= size(),
+      "ApeBatch::Slice: [" << begin << ", " << end << ") is not a part of a batch of " << size());
+  const auto part = [&](const torch::Tensor& tensor) {
+    return tensor.defined() ? tensor.narrow(0, begin, end - begin) : tensor;
+  };
+  ApeBatch out;
+  out.detector_images = part(detector_images);
+  out.detector_centres = part(detector_centres);
+  out.detector_sizes = part(detector_sizes);
+  out.crops = part(crops);
+  out.rotation_crops = part(rotation_crops);
+  out.origin_centres = part(origin_centres);
+  out.depths = part(depths);
+  out.boxes = part(boxes);
+  out.rotations = part(rotations);
+  return out;
+}
+
 ApeBatch CollateApeSamples(const std::vector<ApeSample>& samples, const ApeNetworkConfig& config) {
   GRASPOSE_CHECK_ARG(!samples.empty(), "CollateApeSamples: no samples");
   const c10::Device cpu(c10::DeviceType::CPU);

@@ -22,6 +22,7 @@
 #include "graspose/io/run_folder.h"
 #include "graspose/learn/checkpoint.h"
 #include "graspose/learn/data_loader.h"
+#include "graspose/learn/distributed.h"
 #include "graspose/learn/heatmap.h"
 #include "graspose/learn/metrics_log.h"
 #include "graspose/learn/rotation_layers.h"
@@ -234,21 +235,31 @@ class ApeTrainingTask : public learn::TrainingTask {
         model_dir_(std::move(model_dir)),
         summary_(summary) {}
 
-  learn::TrainingStepLosses Step(int64_t step) override {
-    const int64_t batches_per_epoch = loader_.batches_per_epoch();
-    const int64_t epoch = step / batches_per_epoch;
-    if (epoch != loader_epoch_) {
-      loader_.StartEpoch(epoch, step % batches_per_epoch);
-      loader_epoch_ = epoch;
-    }
+  learn::TrainingStepLosses Step(int64_t step) override { return MicroStep(step, 0, 1); }
+
+  learn::TrainingStepLosses MicroStep(int64_t step, int micro_batch, int micro_batches) override {
     learn::TrainingStepLosses out;
-    const auto wait_start = std::chrono::steady_clock::now();
-    std::optional<ApeBatch> batch = loader_.Next();
-    out.data_time_s = core::SecondsSince(wait_start);
-    GRASPOSE_CHECK_INTERNAL(batch.has_value(), "the data loader ended epoch " << epoch << " early");
+    if (micro_batch == 0) {
+      const int64_t batches_per_epoch = loader_.batches_per_epoch();
+      const int64_t epoch = step / batches_per_epoch;
+      if (epoch != loader_epoch_) {
+        loader_.StartEpoch(epoch, step % batches_per_epoch);
+        loader_epoch_ = epoch;
+      }
+      const auto wait_start = std::chrono::steady_clock::now();
+      batch_ = loader_.Next();
+      out.data_time_s = core::SecondsSince(wait_start);
+      GRASPOSE_CHECK_INTERNAL(batch_.has_value(),
+                              "the data loader ended epoch " << epoch << " early");
+    }
+    GRASPOSE_CHECK_INTERNAL(batch_.has_value(), "micro-batch " << micro_batch << " of step " << step
+                                                               << " has no batch");
+    const int64_t part = batch_->size() / micro_batches;
+    const ApeBatch batch =
+        micro_batches == 1 ? *batch_ : batch_->Slice(micro_batch * part, (micro_batch + 1) * part);
     ApeLosses losses;
     try {
-      losses = ComputeApeLosses(*network_, batch->To(device_), config_.loss);
+      losses = ComputeApeLosses(*network_, batch.To(device_), config_.loss);
     } catch (const std::invalid_argument& error) {
       // The SVD layer rejects a non-finite network output: the weights have diverged.
       if (std::string(error.what()).find("finite") == std::string::npos) throw;
@@ -319,6 +330,7 @@ class ApeTrainingTask : public learn::TrainingTask {
   fs::path model_dir_;
   ApeTrainSummary& summary_;
   int64_t loader_epoch_ = -1;
+  std::optional<ApeBatch> batch_;  // This step's batch, cut into micro-batches.
 };
 
 }  // namespace
@@ -352,7 +364,8 @@ int DefaultTrainingThreads(int hardware_threads, int loader_workers) {
 
 ApeTrainSummary TrainApe(const std::vector<fs::path>& train_splits, const ObjectConfig& object,
                          const ApeTrainConfig& config, const fs::path& out_dir,
-                         const core::ProgressOptions& progress) {
+                         const core::ProgressOptions& progress,
+                         const learn::DistributedConfig& distributed) {
   const auto start = std::chrono::steady_clock::now();
   config.ValidateOrThrow();
   object.ValidateOrThrow();
@@ -378,6 +391,26 @@ ApeTrainSummary TrainApe(const std::vector<fs::path>& train_splits, const Object
   if (val_records.empty()) val_records.push_back(train_records.back());
   const std::string fingerprint = FingerprintRecords(records);
   const double diameter_m = object.BoxDiameter();
+  // Data-parallel training: a step's batch is world_size x batch_size samples, of which this
+  // rank makes its part; the ranks check that they train the same way on the same data.
+  distributed.ValidateOrThrow();
+  const int world_size = distributed.world_size;
+  const int64_t global_batch = static_cast<int64_t>(config.batch_size) * world_size;
+  GRASPOSE_CHECK_ARG(world_size == 1 || static_cast<int64_t>(train_records.size()) >= global_batch,
+                     "data-parallel training over " << world_size << " ranks at batch_size "
+                                                    << config.batch_size << " needs at least "
+                                                    << global_batch << " training images, got "
+                                                    << train_records.size());
+  std::unique_ptr<learn::DistributedGroup> group;
+  if (distributed.enabled()) {
+    group = std::make_unique<learn::DistributedGroup>(distributed);
+    json shared_config = ToJson(config);
+    for (const char* field : {"loader_workers", "device", "threads"}) shared_config.erase(field);
+    core::Fnv1a config_hash;
+    config_hash.Mix(shared_config.dump());
+    group->CheckSame("training config", config_hash.Hex());
+    group->CheckSame("data fingerprint", fingerprint);
+  }
   const auto [train_backgrounds, val_backgrounds] = SplitBackgrounds(config.data.backgrounds_dir);
 
   // Output folder, torch, network, optimizer.
@@ -403,6 +436,7 @@ ApeTrainSummary TrainApe(const std::vector<fs::path>& train_splits, const Object
   loop_config.schedule = config.schedule;
   loop_config.early_stopping = config.early_stopping;
   loop_config.early_stopping_metric = "val_loss";
+  loop_config.micro_batches = config.micro_batches;
   const fs::path checkpoint_dir = out_dir / kApeCheckpointDir;
   const fs::path model_dir = out_dir / kApeModelDir;
   learn::TrainingLoop loop(loop_config, *network, optimizer, checkpoint_dir,
@@ -441,20 +475,22 @@ ApeTrainSummary TrainApe(const std::vector<fs::path>& train_splits, const Object
                       << train_backgrounds.Describe() << "; " << runtime.Describe();
 
   learn::DataLoaderConfig loader_config;
-  loader_config.batch_size = config.batch_size;
+  loader_config.batch_size = global_batch;
   loader_config.num_workers = config.loader_workers;
   loader_config.prefetch_batches = 4;
   loader_config.shuffle = true;
-  loader_config.drop_last = static_cast<int64_t>(train_records.size()) >= config.batch_size;
+  loader_config.drop_last = static_cast<int64_t>(train_records.size()) >= global_batch;
   const ApeNetworkConfig network_config = config.network;
   learn::DataLoader<ApeSample, ApeBatch> loader(
       train_sampler.size(), static_cast<uint64_t>(config.seed), loader_config,
       [&train_sampler](int64_t index, core::Rng& rng) { return train_sampler.Make(index, rng); },
       [network_config](std::vector<ApeSample> samples) {
         return CollateApeSamples(samples, network_config);
-      });
+      },
+      learn::DataShard{world_size, distributed.rank});
   ApeTrainingTask task(network, config, object, diameter_m, fingerprint, runtime.device, loader,
                        validation, val_sampler, model_dir, summary);
+  loop.SetDistributed(group.get());
   const learn::TrainingLoopResult result = loop.Run(task, progress);
   if (result.stop_reason == "early_stopping") {
     GRASPOSE_LOG(kInfo) << "train: stopping early at step " << result.steps << ": the validation "

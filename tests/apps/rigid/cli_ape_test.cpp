@@ -2,14 +2,23 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <torch/torch.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
 #include <fstream>
+#include <iostream>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "graspose/io/atomic_file.h"
 #include "graspose/io/camera_file.h"
 #include "graspose/io/json_config.h"
+#include "graspose/learn/checkpoint.h"
 #include "graspose/rigid/ape/ape_config.h"
+#include "graspose/rigid/ape/ape_network.h"
+#include "graspose/rigid/ape/ape_train.h"
 #include "graspose/rigid/object/object.h"
 #include "support/common/cli_run.h"
 #include "support/common/temp_dir.h"
@@ -219,6 +228,133 @@ TEST(CliBop, LinemodLayoutWithoutMasksTrainsAndEvaluates) {
   // Only object 2 is scored: 4 test images, one instance each.
   const nlohmann::json eval = nlohmann::json::parse(report);
   EXPECT_THAT(eval.dump(), HasSubstr("\"instances\":4"));
+}
+
+// Data-parallel training through the executable, two ranks on the loopback address.
+class CliDistributedTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new testing::TempDir();
+    // 48 images: 36 for training, enough for one global batch of 32.
+    testing::WriteSyntheticApeSplit(dir_->path() / "data" / "train", 48, 11);
+    rigid::WriteObjectFile(dir_->path() / "object.json", testing::SyntheticApeObject());
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  static std::string Path(const std::string& name) { return (dir_->path() / name).string(); }
+  // A tiny config at `batch_size` in `micro_batches` parts, 3 steps.
+  static std::string Config(const std::string& name, int batch_size, int micro_batches) {
+    nlohmann::json config = rigid::ToJson(testing::TinyApeTrainConfig(3));
+    config["batch_size"] = batch_size;
+    config["micro_batches"] = micro_batches;
+    config["eval_every"] = 3;
+    config["checkpoint_every"] = 3;
+    io::WriteJsonFile(Path(name), config);
+    return Path(name);
+  }
+  static std::string TrainArgs(const std::string& config, const std::string& out) {
+    return std::string(GRASPOSE_CLI_PATH) + " train --input " + Path("data") + " --object " +
+           Path("object.json") + " --config " + config + " --out " + Path(out) + " --quiet";
+  }
+  static int Port() { return 20000 + static_cast<int>(getpid() * 13) % 30000; }
+  static testing::TempDir* dir_;
+};
+testing::TempDir* CliDistributedTest::dir_ = nullptr;
+
+// The weights of a model folder's checkpoint.
+std::vector<torch::Tensor> CheckpointWeights(const std::string& model_dir) {
+  const rigid::ApeNetworkConfig network = testing::TinyApeTrainConfig(3).network;
+  rigid::ApeNetwork net(network);
+  learn::LoadCheckpoint(std::filesystem::path(model_dir) / rigid::kApeCheckpointDir, *net, nullptr);
+  return net->parameters();
+}
+
+TEST_F(CliDistributedTest, TwoRanksAtBatch16LearnWhatOneProcessAtBatch32InTwoPartsLearns) {
+  const std::string master = " --world-size 2 --master 127.0.0.1:" + std::to_string(Port());
+  const std::string half = Config("half.json", 16, 1);
+  const std::string command =
+      "(" + TrainArgs(half, "rank1") + master + " --rank 1 >" + Path("rank1.log") +
+      " 2>&1; echo $? >" + Path("rank1.code") + ") & (" + TrainArgs(half, "rank0") + master +
+      " --rank 0 >" + Path("rank0.log") + " 2>&1; echo $? >" + Path("rank0.code") + "); wait";
+  ASSERT_EQ(std::system(command.c_str()), 0);
+  for (const char* rank : {"rank0", "rank1"}) {
+    ASSERT_EQ(io::ReadFileToString(Path(rank) + ".code"), "0\n")
+        << io::ReadFileToString(Path(rank) + ".log");
+  }
+  EXPECT_THAT(io::ReadFileToString(Path("rank0.log")),
+              HasSubstr("rank 0 of 2 (the model is here)"));
+  EXPECT_TRUE(std::filesystem::exists(Path("rank0") + "/model/manifest.json"));
+  EXPECT_FALSE(std::filesystem::exists(Path("rank1") + "/model"));
+
+  const RunResult one =
+      RunCli("train --input " + Path("data") + " --object " + Path("object.json") + " --config " +
+             Config("whole.json", 32, 2) + " --out " + Path("one") + " --quiet");
+  ASSERT_EQ(one.exit_code, 0) << one.err;
+  // Three Adam steps: the weights agree to float rounding (the sums of the gradients differ in
+  // the order of their additions only).
+  constexpr double kWeightTolerance = 1e-5;
+  const std::vector<torch::Tensor> rank0 = CheckpointWeights(Path("rank0"));
+  const std::vector<torch::Tensor> rank1 = CheckpointWeights(Path("rank1"));
+  const std::vector<torch::Tensor> single = CheckpointWeights(Path("one"));
+  ASSERT_EQ(rank0.size(), single.size());
+  double largest = 0.0;
+  for (size_t i = 0; i < single.size(); ++i) {
+    largest = std::max(largest, (rank0[i] - single[i]).abs().max().item<double>());
+    EXPECT_TRUE(torch::equal(rank0[i], rank1[i])) << "parameter " << i;
+  }
+  EXPECT_LT(largest, kWeightTolerance);
+  std::cout << "largest weight difference, 2 ranks vs 1 process in 2 parts: " << largest << "\n";
+  // One batch of 32 in one part is another training (batch norm sees 32 samples at once): the
+  // comparison above can tell them apart.
+  const RunResult whole =
+      RunCli("train --input " + Path("data") + " --object " + Path("object.json") + " --config " +
+             Config("one_part.json", 32, 1) + " --out " + Path("one_part") + " --quiet");
+  ASSERT_EQ(whole.exit_code, 0) << whole.err;
+  const std::vector<torch::Tensor> one_part = CheckpointWeights(Path("one_part"));
+  double other = 0.0;
+  for (size_t i = 0; i < single.size(); ++i) {
+    other = std::max(other, (one_part[i] - single[i]).abs().max().item<double>());
+  }
+  std::cout << "largest weight difference, 1 part vs 2 parts: " << other << "\n";
+  EXPECT_GT(other, 100 * kWeightTolerance);
+  // The logged losses agree too.
+  const auto loss_at_3 = [&](const std::string& run) {
+    std::istringstream lines(io::ReadFileToString(Path(run) + "/" + rigid::kApeMetricsFile));
+    std::string line;
+    double loss = -1.0;
+    while (std::getline(lines, line)) {
+      const nlohmann::json entry = nlohmann::json::parse(line);
+      if (entry.contains("loss")) loss = entry.at("loss").get<double>();
+    }
+    return loss;
+  };
+  EXPECT_NEAR(loss_at_3("rank0"), loss_at_3("one"), 1e-4 * loss_at_3("one"));
+  EXPECT_EQ(loss_at_3("rank0"), loss_at_3("rank1"));
+}
+
+TEST_F(CliDistributedTest, ADeadRankStopsTheOtherWithAClearError) {
+  const std::string master =
+      " --world-size 2 --timeout 15 --master 127.0.0.1:" + std::to_string(Port() + 1);
+  nlohmann::json config = nlohmann::json::parse(io::ReadFileToString(Config("long.json", 8, 1)));
+  config["steps"] = 100000;
+  config["eval_every"] = 100000;
+  io::WriteJsonFile(Path("long.json"), config);
+  // Rank 1 is killed after 8 s, in the middle of training.
+  const std::string command = "(timeout -s KILL 8 " + TrainArgs(Path("long.json"), "dead1") +
+                              master + " --rank 1 >/dev/null 2>&1) & (" +
+                              TrainArgs(Path("long.json"), "dead0") + master + " --rank 0 2>" +
+                              Path("dead0.err") + "; echo $? >" + Path("dead0.code") + "); wait";
+  const auto start = std::chrono::steady_clock::now();
+  std::system(command.c_str());
+  const double waited =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_EQ(io::ReadFileToString(Path("dead0.code")), "1\n");
+  const std::string err = io::ReadFileToString(Path("dead0.err"));
+  EXPECT_THAT(err, HasSubstr("distributed training (rank 0 of 2)"));
+  EXPECT_THAT(err, HasSubstr("rerun every rank with the same command"));
+  EXPECT_LT(waited, 60.0);
 }
 
 // The main job at its smallest: every stage runs, the report has the tables, and a rerun

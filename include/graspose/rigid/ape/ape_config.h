@@ -237,8 +237,14 @@ struct ApeTrainConfig {
   ApeDataConfig data;
   /// Optimizer steps, in [1, 10^8].
   int64_t steps = 2400;
-  /// Samples per step, in [1, 4096].
+  /// Samples per step, in [1, 4096]; in data-parallel training (train --world-size N),
+  /// samples per step and rank: a step then learns from N x batch_size samples.
   int batch_size = 32;
+  /// Parts each step's batch is cut into, each with its own forward and backward pass (the
+  /// gradients add up), in [1, 64]; batch_size must be a multiple. Batch norm then normalises
+  /// each part alone: one process at batch N B cut into N parts learns exactly what N ranks at
+  /// batch B learn (learn/distributed.h).
+  int micro_batches = 1;
   /// Data loading threads, in [0, 64] (0: in the training thread).
   int loader_workers = 2;
   /// Adam's learning-rate schedule; total_steps follows `steps` unless set explicitly.

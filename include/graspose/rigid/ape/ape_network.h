@@ -81,6 +81,9 @@ struct ApeBatch {
   int64_t size() const { return crops.size(0); }
   /// The batch on `device`.
   ApeBatch To(const c10::Device& device) const;
+  /// Samples [begin, end) (views of this batch's tensors). Throws std::invalid_argument unless
+  /// 0 <= begin < end <= size().
+  ApeBatch Slice(int64_t begin, int64_t end) const;
 };
 
 /// Stacks samples (made with `config`) into a batch on the CPU. Throws std::invalid_argument

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "graspose/core/progress.h"
+#include "graspose/learn/distributed.h"
 #include "graspose/rigid/ape/ape_config.h"
 #include "graspose/rigid/object/object.h"
 
@@ -68,10 +69,16 @@ nlohmann::json ToJson(const ApeValidation& validation);
 /// empty dataset, naming the folders), or too few for validation; learn::NonFiniteLossError
 /// when a loss becomes NaN or infinite (the message names the loss and step; the last good
 /// checkpoint and model stay); std::runtime_error when a file cannot be read or written.
+///
+/// With distributed.world_size > 1 this process is one rank of a data-parallel run
+/// (learn/distributed.h): every rank runs with the same config and data and its own out_dir;
+/// rank 0's out_dir gets the model. Throws std::runtime_error when the ranks' configs or data
+/// differ, or a rank does not join or stops answering within distributed.timeout_s.
 ApeTrainSummary TrainApe(const std::vector<std::filesystem::path>& train_splits,
                          const ObjectConfig& object, const ApeTrainConfig& config,
                          const std::filesystem::path& out_dir,
-                         const core::ProgressOptions& progress = {});
+                         const core::ProgressOptions& progress = {},
+                         const learn::DistributedConfig& distributed = {});
 
 /// The libtorch threads training uses when ApeTrainConfig::threads is 0: the cores the loader's
 /// workers leave, at least one. On 2 cores one torch thread next to the loader trains ~28%
