@@ -3,7 +3,7 @@
 add_executable(graspose
   main.cpp command.cpp
   command_render_demo.cpp command_camera.cpp command_bop_info.cpp
-  rigid/command_board.cpp rigid/command_sim_capture.cpp rigid/command_capture.cpp
+  rigid/command_board.cpp rigid/command_calibrate.cpp rigid/command_sim_capture.cpp rigid/command_capture.cpp
   rigid/command_augment.cpp rigid/command_eval_labels.cpp rigid/command_train.cpp
   rigid/command_predict.cpp rigid/command_eval.cpp rigid/command_demo.cpp
   cloth/command_cloth.cpp cloth/command_cloth_edges.cpp cloth/command_cloth_unfold.cpp

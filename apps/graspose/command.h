@@ -67,6 +67,7 @@ Command RegisterRenderDemoCommand(CLI::App& parent, GlobalOptions& options);
 Command RegisterCameraCommand(CLI::App& parent, GlobalOptions& options);
 Command RegisterBopInfoCommand(CLI::App& parent, GlobalOptions& options);
 Command RegisterBoardCommand(CLI::App& parent, GlobalOptions& options);
+Command RegisterCalibrateCommand(CLI::App& parent, GlobalOptions& options);
 Command RegisterSimCaptureCommand(CLI::App& parent, GlobalOptions& options);
 Command RegisterCaptureCommand(CLI::App& parent, GlobalOptions& options);
 Command RegisterAugmentCommand(CLI::App& parent, GlobalOptions& options);

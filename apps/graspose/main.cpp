@@ -31,12 +31,13 @@ int Run(int argc, char** argv) {
   std::vector<app::Command> commands = {
       app::RegisterVersionCommand(app, options),    app::RegisterRenderDemoCommand(app, options),
       app::RegisterCameraCommand(app, options),     app::RegisterBoardCommand(app, options),
-      app::RegisterSimCaptureCommand(app, options), app::RegisterCaptureCommand(app, options),
-      app::RegisterAugmentCommand(app, options),    app::RegisterEvalLabelsCommand(app, options),
-      app::RegisterBopInfoCommand(app, options),    app::RegisterTrainCommand(app, options),
-      app::RegisterPredictCommand(app, options),    app::RegisterEvalCommand(app, options),
-      app::RegisterDemoCommand(app, options),       app::RegisterClothCommand(app, options),
-      app::RegisterRlCommand(app, options),         app::RegisterNbvCommand(app, options),
+      app::RegisterCalibrateCommand(app, options),  app::RegisterSimCaptureCommand(app, options),
+      app::RegisterCaptureCommand(app, options),    app::RegisterAugmentCommand(app, options),
+      app::RegisterEvalLabelsCommand(app, options), app::RegisterBopInfoCommand(app, options),
+      app::RegisterTrainCommand(app, options),      app::RegisterPredictCommand(app, options),
+      app::RegisterEvalCommand(app, options),       app::RegisterDemoCommand(app, options),
+      app::RegisterClothCommand(app, options),      app::RegisterRlCommand(app, options),
+      app::RegisterNbvCommand(app, options),
   };
 
   // CLI11 would answer an unknown command word with "A subcommand is required"; name it instead.

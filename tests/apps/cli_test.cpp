@@ -29,6 +29,7 @@ constexpr const char* kCommands[] = {"version",
                                      "render-demo",
                                      "camera",
                                      "board",
+                                     "calibrate",
                                      "sim-capture",
                                      "capture",
                                      "augment",
@@ -284,6 +285,61 @@ TEST(Cli, RenderDemoRejectsBadSizeNamingTheField) {
   const RunResult run = RunCli("render-demo --width 3 --out " + (dir / "demo").string());
   EXPECT_EQ(run.exit_code, 1);
   EXPECT_THAT(run.err, HasSubstr("width_px"));
+}
+
+// calibrate on the tutorial's four ChArUco photos: the camera file capture reads, the report,
+// the coverage picture and BOP camera.json; then the one-line errors.
+TEST(Cli, CalibrateWritesTheCameraAndReportAndNamesBadInput) {
+  testing::TempDir dir;
+  const auto images = testing::TestDataDir() / "aruco_tutorial" / "images";
+  std::filesystem::create_directories(dir / "photos");
+  for (int i = 0; i < 4; ++i) {
+    const std::string name = "img_0" + std::to_string(i) + ".jpg";
+    std::filesystem::copy_file(images / name, dir / "photos" / name);
+  }
+  io::WriteFileAtomically(dir / "board.json",
+                          R"({"type": "charuco", "squares_x": 5, "squares_y": 7,
+                              "square_length_m": 0.04, "marker_length_m": 0.02,
+                              "dictionary": "DICT_6X6_250"})");
+  const std::string base = "calibrate --quiet --board " + (dir / "board.json").string();
+  RunResult run = RunCli(base + " --input " + (dir / "photos").string() + " --out " +
+                         (dir / "camera.yml").string() + " --bop-camera " +
+                         (dir / "camera.json").string() + " --json");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const nlohmann::json report = nlohmann::json::parse(run.out);
+  EXPECT_EQ(report.at("counts").at("used"), 4);
+  EXPECT_LT(report.at("rms_px").get<double>(), 0.3);
+  for (const char* file :
+       {"camera.yml", "camera.json", "camera_calibration.json", "camera_coverage.png"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir / file)) << file;
+  }
+  // capture reads the camera file.
+  EXPECT_THAT(io::ReadFileToString(dir / "camera.yml"), ::testing::HasSubstr("camera_matrix"));
+  // Too few views.
+  std::filesystem::create_directories(dir / "one");
+  std::filesystem::copy_file(images / "img_00.jpg", dir / "one" / "img_00.jpg");
+  run =
+      RunCli(base + " --input " + (dir / "one").string() + " --out " + (dir / "one.yml").string());
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_THAT(run.err, HasSubstr("only 1 usable view (1 frame); calibration needs at least 3"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "one.yml"));
+  // The board not found (a grid board file for ChArUco photos).
+  io::WriteFileAtomically(dir / "grid.json",
+                          R"({"type": "grid", "markers_x": 5, "markers_y": 7,
+                              "marker_length_m": 0.04, "marker_separation_m": 0.01,
+                              "dictionary": "DICT_4X4_50"})");
+  run = RunCli("calibrate --quiet --board " + (dir / "grid.json").string() + " --input " +
+               (dir / "photos").string() + " --out " + (dir / "grid.yml").string());
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_THAT(run.err, HasSubstr("board not found in any of the 4 frames"));
+  // Mixed sizes.
+  const cv::Mat small = io::ReadColorImage(images / "img_01.jpg")(cv::Rect(0, 0, 320, 240));
+  io::WriteImage(dir / "one" / "img_01.png", small.clone());
+  run = RunCli(base + " --input " + (dir / "one").string() + " --out " +
+               (dir / "mixed.yml").string());
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_THAT(run.err, HasSubstr("mixed image sizes"));
+  EXPECT_THAT(run.err, HasSubstr("img_01.png is 320 x 240 px but img_00.jpg is 640 x 480 px"));
 }
 
 TEST(Cli, BopInfoOnMissingScenesIsAUserError) {

@@ -26,6 +26,7 @@
 #include "graspose/rigid/augment/augment.h"
 #include "graspose/rigid/board/board.h"
 #include "graspose/rigid/board/board_pose.h"
+#include "graspose/rigid/board/calibration.h"
 #include "graspose/rigid/capture/capture.h"
 #include "graspose/rigid/object/object.h"
 #include "graspose/rigid/sim/sim_config.h"
@@ -64,6 +65,7 @@ GRASPOSE_CONFIG_IO(rigid::SimCaptureConfig, rigid::SimCaptureConfigFromJson);
 GRASPOSE_CONFIG_IO(rigid::CaptureConfig, rigid::CaptureConfigFromJson);
 GRASPOSE_CONFIG_IO(rigid::DetectionOptions, rigid::DetectionOptionsFromJson);
 GRASPOSE_CONFIG_IO(rigid::BoardPoseOptions, rigid::BoardPoseOptionsFromJson);
+GRASPOSE_CONFIG_IO(rigid::CalibrationConfig, rigid::CalibrationConfigFromJson);
 GRASPOSE_CONFIG_IO(rigid::ApeLossWeights, rigid::ApeLossWeightsFromJson);
 GRASPOSE_CONFIG_IO(rigid::ApeDataConfig, rigid::ApeDataConfigFromJson);
 GRASPOSE_CONFIG_IO(rigid::ApeTrainConfig, rigid::ApeTrainConfigFromJson);
@@ -136,11 +138,12 @@ using AllConfigs = ::testing::Types<
     learn::LearningRateScheduleConfig, learn::EarlyStoppingConfig, learn::ResNetConfig,
     learn::HourglassConfig, learn::DataLoaderConfig, learn::TorchConfig, sim::DemoRenderConfig,
     rigid::AugmentConfig, rigid::SimCaptureConfig, rigid::CaptureConfig, rigid::DetectionOptions,
-    rigid::BoardPoseOptions, rigid::ApeLossWeights, rigid::ApeDataConfig, rigid::ApeNetworkConfig,
-    rigid::ApeTrainConfig, rigid::BoardConfig, rigid::ObjectConfig, cloth::ClothDatasetConfig,
-    cloth::EdgeModelConfig, cloth::EdgeTrainConfig, rl::SacConfig, rl::SacTrainingConfig,
-    rl::PendulumConfig, nbv::ArmWorldConfig, nbv::RewardConfig, nbv::CubeViewsConfig,
-    nbv::CubeEstimatorConfig, nbv::ViewAutoencoderConfig, nbv::NbvEnvConfig, nbv::BaselineConfig>;
+    rigid::BoardPoseOptions, rigid::CalibrationConfig, rigid::ApeLossWeights, rigid::ApeDataConfig,
+    rigid::ApeNetworkConfig, rigid::ApeTrainConfig, rigid::BoardConfig, rigid::ObjectConfig,
+    cloth::ClothDatasetConfig, cloth::EdgeModelConfig, cloth::EdgeTrainConfig, rl::SacConfig,
+    rl::SacTrainingConfig, rl::PendulumConfig, nbv::ArmWorldConfig, nbv::RewardConfig,
+    nbv::CubeViewsConfig, nbv::CubeEstimatorConfig, nbv::ViewAutoencoderConfig, nbv::NbvEnvConfig,
+    nbv::BaselineConfig>;
 TYPED_TEST_SUITE(Configs, AllConfigs);
 
 TYPED_TEST(Configs, WritingAndReadingBackGivesTheSameConfig) {

@@ -6,6 +6,8 @@ graspose_test(NAME rigid_board_test SOURCES board/board_test.cpp
               DEPS graspose::rigid_board graspose_rigid_test_support opencv_aruco ${rigid_cv})
 graspose_test(NAME rigid_board_pose_test SOURCES board/board_pose_test.cpp
               DEPS graspose::rigid_board graspose_rigid_test_support opencv_calib3d ${rigid_cv})
+graspose_test(NAME rigid_calibration_test SOURCES board/calibration_test.cpp
+              DEPS graspose::rigid_board graspose_rigid_test_support opencv_aruco ${rigid_cv})
 graspose_test(NAME rigid_label_eval_test SOURCES eval/label_eval_test.cpp DEPS graspose::rigid_eval)
 graspose_test(NAME rigid_pose_eval_test SOURCES eval/pose_eval_test.cpp DEPS graspose::rigid_eval)
 graspose_test(NAME rigid_pose_overlay_test SOURCES eval/pose_overlay_test.cpp
