@@ -24,6 +24,7 @@
 #include "graspose/io/json_config.h"
 #include "graspose/rigid/ape/ape_estimator.h"
 #include "graspose/rigid/ape/ape_train.h"
+#include "graspose/rigid/augment/augment.h"
 #include "graspose/rigid/board/board.h"
 #include "graspose/rigid/capture/capture.h"
 #include "graspose/rigid/eval/pose_eval.h"
@@ -49,6 +50,12 @@ struct DemoOptions {
 
 using core::SecondsSince;
 
+// Objects on the table of the held-out session.
+constexpr int kHeldOutClutter = 6;
+// The two protocols every report names.
+constexpr const char* kNewSession = "new session, no board";
+constexpr const char* kSameSession = "same session, unseen backgrounds";
+
 // A training session (hand-held, the default path) or the held-out one: another seed (table,
 // lights, hand shake) and another path through the same range of views.
 rigid::SimCaptureConfig SessionConfig(int frames, int64_t seed, bool held_out) {
@@ -66,6 +73,10 @@ rigid::SimCaptureConfig SessionConfig(int frames, int64_t seed, bool held_out) {
     config.elevation_cycles = 2.0;
     config.distance_cycles = 3.0;
     config.roll_deg = 10.0;
+    // The honest test world: no board (a cue the networks could learn inside the blended
+    // region), other objects on the table.
+    config.board = false;
+    config.clutter_objects = kHeldOutClutter;
     config.write_ground_truth_rgb = true;
     config.frame_format = rigid::SimFrameFormat::kNone;
     config.video_file = "session.avi";
@@ -100,6 +111,86 @@ void RunLabels(const fs::path& session, const fs::path& dir,
   GRASPOSE_CHECK_RUNTIME(!summary.interrupted, "interrupted while labelling; rerun to continue");
 }
 
+// The thesis's test (Table 4.2): the views of the training sessions that training held out
+// (the last data.val_fraction of each), blended onto backgrounds training never drew, in one
+// BOP split `dir`/ground_truth with a scene per session (scene k from labels split k).
+fs::path MakeSameSessionSplit(const std::vector<fs::path>& label_splits, double val_fraction,
+                              int64_t seed, const fs::path& dir,
+                              const core::ProgressOptions& progress) {
+  const fs::path split = dir / "ground_truth";
+  for (size_t k = 0; k < label_splits.size(); ++k) {
+    const fs::path scene = io::BopSceneDir(split, static_cast<int>(k));
+    if (fs::exists(scene / io::kBopSceneGtFile)) continue;
+    const fs::path part = dir / ("part_" + std::to_string(k));
+    rigid::AugmentConfig augment;
+    augment.variants_per_frame = 1;
+    augment.tail_fraction = val_fraction;
+    augment.seed = seed + static_cast<int64_t>(k);
+    const rigid::AugmentSummary summary =
+        rigid::AugmentDataset(label_splits[k], part, augment, progress);
+    GRASPOSE_CHECK_RUNTIME(!summary.interrupted,
+                           "interrupted while blending the held-out views; rerun to continue");
+    const std::vector<int> scenes = io::ListBopSceneIds(part);
+    GRASPOSE_CHECK_RUNTIME(scenes.size() == 1, core::Quote(part.string())
+                                                   << " has " << scenes.size()
+                                                   << " scenes, expected 1");
+    fs::create_directories(split);
+    fs::rename(io::BopSceneDir(part, scenes[0]), scene);
+    fs::remove_all(part);
+  }
+  const fs::path models = split / "models" / "models_info.json";
+  if (!fs::exists(models)) {
+    fs::create_directories(models.parent_path());
+    fs::copy_file(label_splits[0].parent_path() / "models" / "models_info.json", models);
+  }
+  return split;
+}
+
+// The model's poses on a BOP split, scored; overlays of every `every`-th image into
+// `out`/overlays (none when `every` is 0).
+rigid::PoseEvalResult EvaluateOn(rigid::ApeEstimator& estimator, const rigid::ObjectConfig& object,
+                                 const std::string& name, const fs::path& split,
+                                 const fs::path& out, int every,
+                                 const core::ProgressOptions& progress) {
+  int seen = 0;
+  const std::vector<io::PosePrediction> predictions = rigid::PredictBopSplit(
+      estimator, split, {},
+      [&](const rigid::BopImageResult& image) {
+        if (every == 0 || seen++ % every != 0 || !image.estimate->has_value()) return;
+        io::WriteImage(
+            out / "overlays" / (io::BopIdString(image.image_id) + ".jpg"),
+            rigid::DrawApeEstimate(*image.image, *image.camera, object, **image.estimate));
+      },
+      progress);
+  io::WriteBopResultsCsv(out / "results_ape.csv", predictions);
+  rigid::PoseEvalConfig eval_config;
+  eval_config.obj_ids = {object.obj_id};
+  const rigid::PoseEvalResult evaluation = rigid::EvaluatePoses(split, predictions, eval_config);
+  rigid::WritePoseEvalReport(out, evaluation, {{object.obj_id, name}});
+  return evaluation;
+}
+
+// Thesis Tables 4.1 and 4.2 of one protocol; sets the mean 5cm/5deg rate.
+void WriteProtocolTables(std::ostream& md, const std::string& protocol,
+                         const std::vector<std::string>& objects,
+                         const std::vector<rigid::ObjectPoseEval>& rows, double* mean_rate) {
+  md << "## " << protocol << "\n\n"
+     << "| Object | Instances | 5cm/5deg (%) | ADD(-S) 10% (%) | 2D 5 px (%) | Position error "
+        "(cm) | Orientation error (deg) |\n"
+     << "|---|---|---|---|---|---|---|\n";
+  double sum_rate = 0.0;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    md << "| " << objects[i] << " | " << rows[i].instances << " | "
+       << core::Percent(rows[i].rate_5cm5deg) << " | " << core::Percent(rows[i].rate_add) << " | "
+       << core::Percent(rows[i].rate_proj2d) << " | "
+       << core::Fixed(rows[i].mean_position_error_cm, 2) << " | "
+       << core::Fixed(rows[i].mean_orientation_error_deg, 2) << " |\n";
+    sum_rate += rows[i].rate_5cm5deg;
+  }
+  *mean_rate = rows.empty() ? 0.0 : sum_rate / static_cast<double>(rows.size());
+  md << "| Average |  | " << core::Percent(*mean_rate) << " |  |  |  |  |\n\n";
+}
+
 using core::Fixed;
 using core::Percent;
 
@@ -118,8 +209,10 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
       "  graspose demo --out out/quick --objects drill --frames 120 --test-frames 40 --steps 200\n"
       "Per object, <out>/<object>/ holds session/, session_2/, ... (training sessions, each with\n"
       "its own table and lights), labels/, labels_2/, ... (capture), model/ (graspose train),\n"
-      "test_session/ (held-out session with exact ground truth) and eval/ (eval.md, overlays).\n"
-      "<out>/demo_report.md holds the tables. Rerun to resume.");
+      "test_session/ (a new session without the board, exact ground truth), eval/ (eval.md,\n"
+      "overlays: 'new session, no board'), same_session/ and eval_same_session/ (the training\n"
+      "sessions' held-out views on unseen backgrounds: 'same session, unseen backgrounds').\n"
+      "<out>/demo_report.md holds the tables of both. Rerun to resume.");
   command.app->add_option("--out", settings->out, "Output folder")->capture_default_str();
   command.app->add_option("--objects", settings->objects, "Built-in objects")
       ->delimiter(',')
@@ -172,7 +265,8 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
 
     json report = json::object();
     std::map<int, std::string> names;
-    std::vector<rigid::ObjectPoseEval> rows;
+    std::vector<rigid::ObjectPoseEval> rows;       // new session, no board
+    std::vector<rigid::ObjectPoseEval> same_rows;  // same session, unseen backgrounds
     std::map<std::string, double> stage_s;
     std::set<int64_t> trained_steps;
     for (size_t k = 0; k < settings->objects.size(); ++k) {
@@ -220,30 +314,29 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
       RunSession(SessionConfig(settings->test_frames, seed + 1000, true), name,
                  dir / "test_session", progress);
       stage_s["sessions"] += SecondsSince(t);
+      GRASPOSE_LOG(kInfo) << "demo: " << name
+                          << ": the training sessions' held-out views on unseen backgrounds";
+      t = std::chrono::steady_clock::now();
+      const fs::path same_split = MakeSameSessionSplit(splits, train_config.data.val_fraction,
+                                                       seed + 2000, dir / "same_session", progress);
+      stage_s["sessions"] += SecondsSince(t);
       t = std::chrono::steady_clock::now();
       rigid::ApeEstimator estimator(model, train_config.device);
-      const fs::path split = dir / "test_session" / "ground_truth";
       const int every = std::max(1, settings->test_frames / std::max(1, settings->overlays));
-      int seen = 0;
-      const std::vector<io::PosePrediction> predictions = rigid::PredictBopSplit(
-          estimator, split, {},
-          [&](const rigid::BopImageResult& image) {
-            if (seen++ % every != 0 || !image.estimate->has_value()) return;
-            io::WriteImage(
-                dir / "eval" / "overlays" / (io::BopIdString(image.image_id) + ".jpg"),
-                rigid::DrawApeEstimate(*image.image, *image.camera, object, **image.estimate));
-          },
-          progress);
-      io::WriteBopResultsCsv(dir / "eval" / "results_ape.csv", predictions);
-      rigid::PoseEvalConfig eval_config;
-      eval_config.obj_ids = {object.obj_id};
       const rigid::PoseEvalResult evaluation =
-          rigid::EvaluatePoses(split, predictions, eval_config);
-      rigid::WritePoseEvalReport(dir / "eval", evaluation, {{object.obj_id, name}});
+          EvaluateOn(estimator, object, name, dir / "test_session" / "ground_truth", dir / "eval",
+                     settings->overlays > 0 ? every : 0, progress);
+      const rigid::PoseEvalResult same_session =
+          EvaluateOn(estimator, object, name, same_split, dir / "eval_same_session", 0, progress);
       stage_s["evaluation"] += SecondsSince(t);
       rows.push_back(evaluation.overall);
       rows.back().obj_id = object.obj_id;
+      same_rows.push_back(same_session.overall);
+      same_rows.back().obj_id = object.obj_id;
       json entry = rigid::ToJson(evaluation);
+      entry["protocol"] = kNewSession;
+      entry["same_session"] = rigid::ToJson(same_session);
+      entry["same_session"]["protocol"] = kSameSession;
       entry["model"] = io::ReadJsonFile(model / rigid::kApeSummaryFile);
       trained_steps.insert(entry["model"].value("steps", int64_t{0}));
       report[name] = entry;
@@ -257,29 +350,26 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
       if (trained_steps.size() > 1) steps_text += " to " + std::to_string(*trained_steps.rbegin());
     }
 
-    // Thesis Tables 4.1 and 4.2 for the built-in objects.
+    // Thesis Tables 4.1 and 4.2 for the built-in objects, under both protocols.
     std::ostringstream md;
-    md << "# graspose demo: APE pose network on held-out simulated sessions\n\n"
+    md << "# graspose demo: APE pose network on held-out simulated views\n\n"
        << "Each object: " << settings->frames << " training frames in " << settings->sessions
        << " sessions labelled by `capture`, " << steps_text << " training steps (preset "
-       << train_config.preset << "), " << settings->test_frames
-       << " held-out frames (other table, lights and camera path).\n\n"
-       << "| Object | Instances | 5cm/5deg (%) | ADD(-S) 10% (%) | 2D 5 px (%) |\n"
-       << "|---|---|---|---|---|\n";
-    double sum_rate = 0.0;
-    for (size_t i = 0; i < rows.size(); ++i) {
-      md << "| " << settings->objects[i] << " | " << rows[i].instances << " | "
-         << Percent(rows[i].rate_5cm5deg) << " | " << Percent(rows[i].rate_add) << " | "
-         << Percent(rows[i].rate_proj2d) << " |\n";
-      sum_rate += rows[i].rate_5cm5deg;
-    }
-    const double mean_rate = rows.empty() ? 0.0 : sum_rate / rows.size();
-    md << "| Average |  | " << Percent(mean_rate) << " |  |  |\n\n"
-       << "| Object | Position error (cm) | Orientation error (deg) |\n|---|---|---|\n";
-    for (size_t i = 0; i < rows.size(); ++i) {
-      md << "| " << settings->objects[i] << " | " << Fixed(rows[i].mean_position_error_cm, 2)
-         << " | " << Fixed(rows[i].mean_orientation_error_deg, 2) << " |\n";
-    }
+       << train_config.preset << "). Two tests:\n\n"
+       << "- **" << kNewSession << "**: " << settings->test_frames
+       << " frames of a new simulated session (other table, lights and camera path, no marker "
+          "board, "
+       << kHeldOutClutter << " other objects on the table): what real use will see.\n"
+       << "- **" << kSameSession
+       << "**: the views of the training sessions that training held "
+          "out (the last "
+       << Percent(train_config.data.val_fraction)
+       << "% of each), blended onto backgrounds training never drew: the thesis's Table 4.2 "
+          "protocol.\n\n";
+    double mean_rate = 0.0;
+    double same_mean_rate = 0.0;
+    WriteProtocolTables(md, kNewSession, settings->objects, rows, &mean_rate);
+    WriteProtocolTables(md, kSameSession, settings->objects, same_rows, &same_mean_rate);
     const double total_s = SecondsSince(start);
     md << "\nTime: " << Fixed(total_s / 60.0, 1) << " min in this run (";
     bool first = true;
@@ -290,6 +380,7 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
     md << ").\n";
     io::WriteFileAtomically(out / "demo_report.md", md.str());
     report["average_5cm5deg"] = mean_rate;
+    report["average_5cm5deg_same_session"] = same_mean_rate;
     report["elapsed_s"] = total_s;
     report["stage_s"] = stage_s;
     io::WriteJsonFile(out / "demo_report.json", report);

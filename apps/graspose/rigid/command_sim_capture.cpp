@@ -22,6 +22,8 @@ struct SimCaptureOptions {
   int width_px = 0;
   int height_px = 0;
   int64_t seed = -1;
+  bool no_board = false;
+  int clutter = -1;
 };
 
 }  // namespace
@@ -72,6 +74,11 @@ Command RegisterSimCaptureCommand(CLI::App& parent, GlobalOptions& options) {
       ->check(IntRange(rigid::kSimMinImageSide, rigid::kSimMaxImageSide));
   command.app->add_option("--seed", settings->seed, "Seed of every random draw (>= 0)")
       ->check(AtLeast(0));
+  command.app->add_flag("--no-board", settings->no_board,
+                        "No marker board: the object stands on the bare table (a test world in "
+                        "which the board is no cue; capture cannot label it)");
+  command.app->add_option("--clutter", settings->clutter,
+                          "Other objects standing on the table around the object (0-30)");
   command.app->add_option("--mode", settings->mode, "handheld or turntable")
       ->check(CLI::IsMember({"handheld", "turntable"}));
   command.app->add_option("--video", settings->video,
@@ -93,6 +100,8 @@ Command RegisterSimCaptureCommand(CLI::App& parent, GlobalOptions& options) {
     if (settings->seed >= 0) config.seed = settings->seed;
     if (!settings->mode.empty()) config.mode = rigid::ParseSimCaptureMode(settings->mode);
     if (!settings->video.empty()) config.video_file = settings->video;
+    if (settings->no_board) config.board = false;
+    if (settings->clutter >= 0) config.clutter_objects = settings->clutter;
     if (!settings->frame_format.empty()) {
       config.frame_format = rigid::ParseSimFrameFormat(settings->frame_format);
     }

@@ -141,8 +141,8 @@ void SplitTrainVal(const std::vector<ApeImageRecord>& records, double val_fracti
       ++end;
     }
     const size_t count = end - begin;
-    size_t held = static_cast<size_t>(std::floor(val_fraction * static_cast<double>(count)));
-    if (val_fraction > 0.0 && held == 0 && count >= 2) held = 1;
+    const size_t held =
+        static_cast<size_t>(HeldOutTailCount(static_cast<int64_t>(count), val_fraction));
     for (size_t i = begin; i < end; ++i) {
       (i + held >= end ? val : train)->push_back(records[i]);
     }

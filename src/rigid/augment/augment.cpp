@@ -340,6 +340,14 @@ void WriteOrCheckConfig(const fs::path& output_split_dir, const AugmentConfig& c
   io::OpenRunFolder(output_split_dir, ToJson(config), options);
 }
 
+// The last HeldOutTailCount(ids, fraction) of `ids` (all of them for fraction 1).
+std::vector<int> TailOf(const std::vector<int>& ids, double fraction) {
+  if (fraction >= 1.0) return ids;
+  const int64_t count = static_cast<int64_t>(ids.size());
+  const int64_t held = HeldOutTailCount(count, fraction);
+  return std::vector<int>(ids.end() - held, ids.end());
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -493,6 +501,12 @@ cv::Mat ApplyPhotometricJitter(const cv::Mat& image_bgr, const PhotometricJitter
 
 // ---------------------------------------------------------------------------------------------
 
+int64_t HeldOutTailCount(int64_t count, double fraction) {
+  int64_t held = static_cast<int64_t>(std::floor(fraction * static_cast<double>(count)));
+  if (fraction > 0.0 && held == 0 && count >= 2) held = 1;
+  return std::min(held, count);
+}
+
 void AugmentConfig::ValidateOrThrow() const {
   CheckRange(variants_per_frame >= 1 && variants_per_frame <= kMaxVariantsPerFrame,
              "variants_per_frame", variants_per_frame, "in [1, 1000]");
@@ -515,6 +529,8 @@ void AugmentConfig::ValidateOrThrow() const {
   CheckRange(std::isfinite(noise_max_stddev) && noise_max_stddev >= 0 &&
                  noise_max_stddev <= kMaxNoiseStddev,
              "noise_max_stddev", noise_max_stddev, "in [0, 64]");
+  CheckRange(std::isfinite(tail_fraction) && tail_fraction > 0 && tail_fraction <= 1,
+             "tail_fraction", tail_fraction, "in (0, 1]");
   GRASPOSE_CHECK_ARG(seed >= 0, "AugmentConfig: seed (" << seed << ") must be >= 0");
   GRASPOSE_CHECK_ARG(image_format == "png" || image_format == "jpg",
                      "AugmentConfig: image_format (" << core::Quote(image_format)
@@ -528,6 +544,7 @@ void AugmentConfig::ValidateOrThrow() const {
 template <typename Archive>
 void Serialize(Archive& a, AugmentConfig& c) {
   a.Field("variants_per_frame", c.variants_per_frame);
+  a.Field("tail_fraction", c.tail_fraction);
   a.Field("backgrounds_dir", c.backgrounds_dir);
   a.Enum("blend_mode", c.blend_mode, kBlendModeChoiceNames, "blend mode");
   a.Enum("mask_source", c.mask_source, kMaskSourceNames, "mask source");
@@ -657,7 +674,7 @@ AugmentSummary AugmentDataset(const fs::path& input_split_dir, const fs::path& o
                              << ") exceeds " << io::kBopMaxId
                              << "; use fewer variants or renumber the input");
     }
-    summary.input_images += static_cast<int64_t>(scene.size());
+    summary.input_images += TailOf(scene.image_ids(), config.tail_fraction).size();
   }
   summary.scenes = static_cast<int>(scenes.size());
   WriteOrCheckConfig(output_split_dir, config);
@@ -675,7 +692,7 @@ AugmentSummary AugmentDataset(const fs::path& input_split_dir, const fs::path& o
   for (const io::BopScene& scene : scenes) {
     io::BopSceneWriter writer =
         io::BopSceneWriter::OpenForAppend(io::BopSceneDir(output_split_dir, scene.scene_id()));
-    const std::vector<int> image_ids = scene.image_ids();
+    const std::vector<int> image_ids = TailOf(scene.image_ids(), config.tail_fraction);
     size_t next_image = 0;
     int unflushed = 0;
     try {

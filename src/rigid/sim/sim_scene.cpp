@@ -67,6 +67,7 @@ constexpr int kObjectGeomGroup = 3;
 constexpr uint64_t kAppearanceStream = 1;
 constexpr uint64_t kPathStream = 2;
 constexpr uint64_t kNoiseStream = 3;
+constexpr uint64_t kClutterStream = 4;
 
 constexpr const char* kBoardTextureFile = "board_texture.png";
 constexpr const char* kMeshFile = "object_mesh.stl";
@@ -257,6 +258,15 @@ struct SimCaptureSceneState {
   std::optional<sim::Renderer> wide_renderer;
   int board_plane_geom = -1;
   std::vector<int> object_geoms;  // sorted
+  // Clutter on the table (drawn per session): MJCF geoms in W.
+  struct Clutter {
+    std::string type;  // "box" or "cylinder"
+    Eigen::Vector3d size = Eigen::Vector3d::Zero();
+    Eigen::Vector3d p_W = Eigen::Vector3d::Zero();
+    double yaw = 0.0;
+    Eigen::Vector4d rgba = Eigen::Vector4d::Ones();
+  };
+  std::vector<Clutter> clutter;
 
   geometry::RigidTransform X_WP(double angle_rad) const {
     return RotationZ(angle_rad, Eigen::Vector3d(0.0, 0.0, surface_z_m));
@@ -269,6 +279,54 @@ struct SimCaptureSceneState {
 }  // namespace internal
 
 namespace {
+
+// Boxes and cylinders on the table around the object: each clear of the object's footprint
+// (its box's circumscribed circle plus 3 cm) and of the others, inside the table, drawn from
+// `rng` alone.
+std::vector<internal::SimCaptureSceneState::Clutter> DrawClutter(
+    const SimCaptureConfig& config, const geometry::Box3& bounds_O,
+    const geometry::RigidTransform& X_WO, core::Rng rng) {
+  std::vector<internal::SimCaptureSceneState::Clutter> clutter;
+  std::vector<std::pair<Eigen::Vector2d, double>> footprints;  // centre in W (x, y), radius
+  const Eigen::Vector3d centre_W = X_WO * bounds_O.Centre();
+  const Eigen::Vector2d size_xy = bounds_O.Size().head<2>();
+  footprints.emplace_back(centre_W.head<2>(), 0.5 * size_xy.norm() + 0.03);
+  constexpr int kTries = 200;
+  for (int i = 0; i < config.clutter_objects; ++i) {
+    for (int attempt = 0; attempt < kTries; ++attempt) {
+      internal::SimCaptureSceneState::Clutter c;
+      c.type = rng.Bernoulli(0.5) ? "box" : "cylinder";
+      const double half_height = rng.Uniform(0.015, 0.09);
+      if (c.type == "box") {
+        c.size = Eigen::Vector3d(rng.Uniform(0.015, 0.07), rng.Uniform(0.015, 0.07), half_height);
+      } else {
+        const double radius = rng.Uniform(0.015, 0.045);
+        c.size = Eigen::Vector3d(radius, radius, half_height);
+      }
+      const double footprint = c.size.head<2>().norm();
+      const double angle = rng.Uniform(0.0, 2.0 * core::kPi);
+      const double distance = rng.Uniform(footprints[0].second + footprint, 0.45);
+      const Eigen::Vector2d xy =
+          centre_W.head<2>() + distance * Eigen::Vector2d(std::cos(angle), std::sin(angle));
+      if (std::abs(xy.x()) + footprint > kTableHalfX_m ||
+          std::abs(xy.y()) + footprint > kTableHalfY_m) {
+        continue;
+      }
+      bool clear = true;
+      for (const auto& [other, radius] : footprints)
+        clear = clear && (xy - other).norm() > radius + footprint;
+      if (!clear) continue;
+      c.p_W = Eigen::Vector3d(xy.x(), xy.y(), kSimTableTopZ_m + half_height);
+      c.yaw = rng.Uniform(0.0, core::kPi);
+      c.rgba = Eigen::Vector4d(rng.Uniform(0.05, 0.95), rng.Uniform(0.05, 0.95),
+                               rng.Uniform(0.05, 0.95), 1.0);
+      footprints.emplace_back(xy, footprint);
+      clutter.push_back(c);
+      break;
+    }
+  }
+  return clutter;
+}
 
 std::string BuildMjcf(const internal::SimCaptureSceneState& s, const Eigen::Vector2d& plane_half) {
   const bool turntable = s.config.mode == SimCaptureMode::kTurntable;
@@ -287,13 +345,15 @@ std::string BuildMjcf(const internal::SimCaptureSceneState& s, const Eigen::Vect
   scene.defaults().Add("geom").Set("contype", "0").Set("conaffinity", "0");
 
   sim::MjcfElement& asset = scene.asset();
-  asset.Add("texture").Set("name", "board").Set("type", "2d").Set("file", kBoardTextureFile);
-  asset.Add("material")
-      .Set("name", "board")
-      .Set("texture", "board")
-      .Set("texrepeat", "1 1")
-      .Set("specular", s.config.board_specular)
-      .Set("shininess", "0.2");
+  if (s.config.board) {
+    asset.Add("texture").Set("name", "board").Set("type", "2d").Set("file", kBoardTextureFile);
+    asset.Add("material")
+        .Set("name", "board")
+        .Set("texture", "board")
+        .Set("texrepeat", "1 1")
+        .Set("specular", s.config.board_specular)
+        .Set("shininess", "0.2");
+  }
   asset.Add("material").Set("name", "foam").Set("rgba", "0.95 0.95 0.94 1").Set("specular", "0.02");
   if (s.object.mesh) asset.Add("mesh").Set("name", "object_mesh").Set("file", kMeshFile);
 
@@ -312,18 +372,31 @@ std::string BuildMjcf(const internal::SimCaptureSceneState& s, const Eigen::Vect
         .Set("pos", {0.0, 0.0, -kSimBoardThickness_m - 0.5 * kSimTurntableHeight_m})
         .Set("size", {radius, 0.5 * kSimTurntableHeight_m});
   }
-  const double foam_half = 0.5 * (kSimBoardThickness_m - kPrintGap_m);
-  board.Add("geom")
-      .Set("name", "board_foam")
-      .Set("type", "box")
-      .Set("material", "foam")
-      .Set("pos", {0.0, 0.0, -kPrintGap_m - foam_half})
-      .Set("size", {plane_half.x(), plane_half.y(), foam_half});
-  board.Add("geom")
-      .Set("name", kBoardPlaneGeom)
-      .Set("type", "plane")
-      .Set("material", "board")
-      .Set("size", {plane_half.x(), plane_half.y(), 0.01});
+  if (s.config.board) {
+    const double foam_half = 0.5 * (kSimBoardThickness_m - kPrintGap_m);
+    board.Add("geom")
+        .Set("name", "board_foam")
+        .Set("type", "box")
+        .Set("material", "foam")
+        .Set("pos", {0.0, 0.0, -kPrintGap_m - foam_half})
+        .Set("size", {plane_half.x(), plane_half.y(), foam_half});
+    board.Add("geom")
+        .Set("name", kBoardPlaneGeom)
+        .Set("type", "plane")
+        .Set("material", "board")
+        .Set("size", {plane_half.x(), plane_half.y(), 0.01});
+  }
+  for (size_t i = 0; i < s.clutter.size(); ++i) {
+    const internal::SimCaptureSceneState::Clutter& c = s.clutter[i];
+    scene.worldbody()
+        .Add("geom")
+        .Set("name", "clutter_" + std::to_string(i))
+        .Set("type", c.type)
+        .Set("size", c.type == "box" ? std::vector<double>{c.size.x(), c.size.y(), c.size.z()}
+                                     : std::vector<double>{c.size.x(), c.size.z()})
+        .Set("rgba", c.rgba)
+        .SetPose(RotationZ(c.yaw, c.p_W));
+  }
   const geometry::RigidTransform X_PO = s.X_PB * s.X_BO;
   if (s.object.mesh) {
     board.Add("geom")
@@ -393,7 +466,7 @@ SimCaptureScene::SimCaptureScene(const BoardConfig& board, const SimObject& obje
   s.X_BO = BoardToObject(board);
   const Eigen::Matrix3d flip = Eigen::Vector3d(1.0, -1.0, -1.0).asDiagonal();
   s.X_PB = geometry::RigidTransform(flip, Eigen::Vector3d(-0.5 * size.x(), 0.5 * size.y(), 0.0));
-  s.surface_z_m = kSimTableTopZ_m + kSimBoardThickness_m +
+  s.surface_z_m = kSimTableTopZ_m + (config.board ? kSimBoardThickness_m : 0.0) +
                   (config.mode == SimCaptureMode::kTurntable ? kSimTurntableHeight_m : 0.0);
   const Eigen::Vector2d textured = size + Eigen::Vector2d::Constant(2.0 * config.board_margin_m);
   const double longest_px = textured.maxCoeff() * config.board_texture_px_per_m;
@@ -410,16 +483,18 @@ SimCaptureScene::SimCaptureScene(const BoardConfig& board, const SimObject& obje
                      "object " << core::Quote(object.config.name)
                                << " reaches z = " << s.bounds_O.min_O.z() << " m below the board");
 
+  s.clutter =
+      DrawClutter(config, s.bounds_O, s.X_WP(0.0) * s.X_PB * s.X_BO, rng.Fork(kClutterStream));
   s.mjcf = BuildMjcf(s, 0.5 * textured);
   sim::WorldOptions options;
   options.source_name = "sim_capture_" + object.config.name + ".xml";
-  options.images[kBoardTextureFile] = texture;
+  if (config.board) options.images[kBoardTextureFile] = texture;
   if (object.mesh) options.files[kMeshFile] = EncodeBinaryStl(*object.mesh);
   s.world.emplace(sim::World::FromXmlString(s.mjcf, options));
   sim::RendererConfig renderer_config;
   renderer_config.multisamples = config.multisamples;
   s.renderer.emplace(renderer_config);
-  s.board_plane_geom = s.world->GeomId(kBoardPlaneGeom);
+  if (config.board) s.board_plane_geom = s.world->GeomId(kBoardPlaneGeom);
   const size_t object_geom_count = object.mesh ? 1 : object.geoms.size();
   for (size_t i = 0; i < object_geom_count; ++i) {
     s.object_geoms.push_back(s.world->GeomId("object_" + std::to_string(i)));
@@ -518,6 +593,7 @@ std::vector<int> SimCaptureScene::VisibleMarkers(const geometry::RigidTransform&
   const camera::PinholeCamera camera(s.intrinsics);
   const geometry::RigidTransform X_CB = X_WC.inverse() * X_WB(turntable_angle_rad);
   std::vector<int> visible;
+  if (!s.config.board) return visible;
   for (const auto& [id, corners] : s.marker_corners_B) {
     const Eigen::Vector3d centre = 0.25 * (corners[0] + corners[1] + corners[2] + corners[3]);
     bool all_seen = true;

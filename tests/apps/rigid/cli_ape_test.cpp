@@ -368,11 +368,16 @@ TEST(CliDemo, RunsEveryStageAndResumes) {
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_THAT(run.out, HasSubstr("| drill | 6 |"));
   EXPECT_THAT(run.out, HasSubstr("Orientation error (deg)"));
+  // Both protocols, named.
+  EXPECT_THAT(run.out, HasSubstr("## new session, no board"));
+  EXPECT_THAT(run.out, HasSubstr("## same session, unseen backgrounds"));
   for (const char* file :
        {"demo_report.md", "demo_report.json", "drill/model/model/manifest.json",
         "drill/labels/capture_summary.json", "drill/labels_2/capture_summary.json",
         "drill/session_2/session.json", "drill/eval/eval.md", "drill/eval/results_ape.csv",
-        "drill/test_session/ground_truth/000000/scene_gt.json"}) {
+        "drill/test_session/ground_truth/000000/scene_gt.json",
+        "drill/same_session/ground_truth/000001/scene_gt.json",
+        "drill/eval_same_session/eval.md"}) {
     EXPECT_TRUE(std::filesystem::exists(dir / "demo" / file)) << file;
   }
   const std::string model_before =
@@ -382,7 +387,11 @@ TEST(CliDemo, RunsEveryStageAndResumes) {
   EXPECT_EQ(io::ReadFileToString(dir / "demo" / "drill" / "model" / "train_summary.json"),
             model_before)
       << "the finished training was run again";
-  EXPECT_EQ(nlohmann::json::parse(again.out).at("drill").at("evaluated_instances"), 6);
+  const nlohmann::json again_report = nlohmann::json::parse(again.out);
+  EXPECT_EQ(again_report.at("drill").at("evaluated_instances"), 6);
+  EXPECT_EQ(again_report.at("drill").at("protocol"), "new session, no board");
+  // The training sessions' last 10% of views: one of each session's 12 frames.
+  EXPECT_EQ(again_report.at("drill").at("same_session").at("evaluated_instances"), 2);
   // A finished model is reused when --steps changes, and the report names its own steps.
   std::string nine_steps = args;
   nine_steps.replace(nine_steps.find("--steps 4"), 9, "--steps 9");

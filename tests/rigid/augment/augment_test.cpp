@@ -628,6 +628,7 @@ TEST(AugmentConfig, DefaultsAreValidAndRoundTripThroughJson) {
 TEST(AugmentConfig, EveryFieldRoundTrips) {
   AugmentConfig config;
   config.variants_per_frame = 7;
+  config.tail_fraction = 0.25;
   config.backgrounds_dir = "/data/coco/val2017";
   config.blend_mode = BlendModeChoice::kMixed;
   config.mask_source = MaskSource::kBox;
@@ -831,6 +832,31 @@ TEST(AugmentDataset, WritesVariantsWithTheInputsLabelsAndMasks) {
   const AugmentConfig written =
       AugmentConfigFromJson(io::ReadJsonFile(dir / "aug" / kAugmentConfigFile), kAugmentConfigFile);
   EXPECT_EQ(ToJson(written), ToJson(config));
+}
+
+TEST(AugmentDataset, TailFractionTakesTheViewsTrainingHoldsOut) {
+  // The counts of training's validation split: floor, but one of a scene of two or more.
+  EXPECT_EQ(HeldOutTailCount(100, 0.1), 10);
+  EXPECT_EQ(HeldOutTailCount(9, 0.1), 1);
+  EXPECT_EQ(HeldOutTailCount(1, 0.1), 0);
+  EXPECT_EQ(HeldOutTailCount(5, 0.0), 0);
+  EXPECT_EQ(HeldOutTailCount(5, 1.0), 5);
+  testing::TempDir dir;
+  WriteCaptureSplit(dir / "train");
+  AugmentConfig config = TestConfig();
+  config.variants_per_frame = 1;
+  config.tail_fraction = 0.1;
+  const AugmentSummary summary = AugmentDataset(dir / "train", dir / "aug", config, Quiet());
+  // Scene 1 has three images: its last one is held out; scene 4's one image is not.
+  EXPECT_EQ(summary.input_images, 1);
+  EXPECT_EQ(summary.images_written, 1);
+  const io::BopScene input = io::ReadBopScene(io::BopSceneDir(dir / "train", 1));
+  ASSERT_EQ(input.size(), 3u);
+  EXPECT_THAT(io::ReadBopScene(io::BopSceneDir(dir / "aug", 1)).image_ids(),
+              ElementsAre(input.image_ids().back()));
+  EXPECT_EQ(io::ReadBopScene(io::BopSceneDir(dir / "aug", 4)).size(), 0u);
+  config.tail_fraction = 0.0;
+  EXPECT_THROW(config.ValidateOrThrow(), std::invalid_argument);
 }
 
 // Normalised cross-correlation of two equally sized CV_8UC3 patches (all channels).

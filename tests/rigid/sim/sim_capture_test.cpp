@@ -388,6 +388,35 @@ TEST(SimCaptureScene, StraightDownSeesAllMarkersLookingAwaySeesNone) {
   EXPECT_LT(partial.visible_marker_ids.size(), static_cast<size_t>(board.MarkerCount()));
 }
 
+TEST(SimCaptureScene, WithoutTheBoardTheObjectStandsOnTheTableAmongClutter) {
+  SimCaptureConfig config = CleanConfig(320, 240);
+  config.board = false;
+  config.clutter_objects = 10;
+  SimCaptureScene scene(DefaultBoard(), BuiltinSimObject("drill"), config);
+  // No board in the world: the object's bottom rests on the table top.
+  EXPECT_EQ(scene.mjcf().find("board_plane"), std::string::npos);
+  EXPECT_EQ(scene.mjcf().find("board_foam"), std::string::npos);
+  EXPECT_NEAR(scene.X_WO().translation().z(), kSimTableTopZ_m, 1e-12);
+  size_t clutter = 0;
+  for (size_t at = scene.mjcf().find("clutter_"); at != std::string::npos;
+       at = scene.mjcf().find("clutter_", at + 1)) {
+    ++clutter;
+  }
+  EXPECT_GE(clutter, 5u);
+  EXPECT_LE(clutter, 10u);
+  // Seen from above the object is in view and no marker is reported.
+  const SimFrame down = scene.Render(TopDownPose(scene, 0.6));
+  EXPECT_TRUE(down.visible_marker_ids.empty());
+  EXPECT_GT(down.gt_info.px_count_visib, 0);
+  // The same seed draws the same clutter; the board's session draws none.
+  EXPECT_EQ(SimCaptureScene(DefaultBoard(), BuiltinSimObject("drill"), config).mjcf(),
+            scene.mjcf());
+  EXPECT_EQ(SimCaptureScene(DefaultBoard(), BuiltinSimObject("drill"), CleanConfig(320, 240))
+                .mjcf()
+                .find("clutter_"),
+            std::string::npos);
+}
+
 TEST(SimCaptureScene, TurntableTurnsTheObjectInTheCamera) {
   SimCaptureConfig config = SmallConfig();
   config.mode = SimCaptureMode::kTurntable;

@@ -195,6 +195,11 @@ struct AugmentConfig {
   /// Largest standard deviation of the added Gaussian pixel noise (grey levels of 255): each
   /// image's is uniform in [0, this]. In [0, 64].
   double noise_max_stddev = 3.0;
+  /// Augment only the last tail_fraction of each scene's images (in id order; at least one of a
+  /// scene of two or more), in (0, 1]; 1 augments every image. With a training's
+  /// data.val_fraction these are the views the training held out (HeldOutTailCount, as
+  /// SplitTrainVal counts them): the thesis's test, "same session, unseen backgrounds".
+  double tail_fraction = 1.0;
   /// Seed of every random choice; the image for (scene, image, variant) depends only on it and
   /// on those ids. In [0, 2^63).
   int64_t seed = 1;
@@ -221,6 +226,11 @@ nlohmann::json ToJson(const AugmentConfig& config);
 /// naming `source` and the field for a wrong type, an unknown enum name (listing the accepted
 /// ones), an unknown field, or a value that fails ValidateOrThrow.
 AugmentConfig AugmentConfigFromJson(const nlohmann::json& json, const std::string& source);
+
+/// How many of a scene's `count` images, the last ones, a fraction `fraction` (in [0, 1]) holds
+/// out: floor(fraction x count), but at least one when fraction > 0 and count >= 2. Training's
+/// validation split (SplitTrainVal) and AugmentConfig::tail_fraction count alike.
+int64_t HeldOutTailCount(int64_t count, double fraction);
 
 /// Draws one image's jitter from `config`'s ranges (blur with blur_probability, noise seed
 /// from `rng`).

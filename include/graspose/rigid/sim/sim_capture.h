@@ -6,7 +6,10 @@
 // it (a plane textured with BoardTexture(), white margin, on a 3 mm foam board), the object
 // resting on the board (its bottom face on the board's printed surface), a key light with
 // shadows and a fill light whose direction, intensity, colour temperature and ambient level
-// vary per session, a floor and a sky. No robot. A camera moves like a hand-held video around
+// vary per session, a floor and a sky. No robot. With `board` false the board is left out (the
+// object stands on the bare table, where the board frame still defines its pose) and
+// `clutter_objects` other objects stand around it: the test world of the "new session, no
+// board" protocol, in which no board is a cue. A camera moves like a hand-held video around
 // the object (or the board turns on a turntable while the camera stays on one side), and every
 // frame is rendered with its exact ground truth.
 //

@@ -115,6 +115,16 @@ struct SimCaptureConfig {
   /// plain wooden table.
   bool vary_table = true;
 
+  /// Draw the marker board under the object. False: the object stands on the bare table (the
+  /// board frame B stays where the board would lie, so the object's pose is defined the same
+  /// way), the honest test world in which no board is a cue: `capture` cannot label such
+  /// frames, the ground truth comes from the simulator alone.
+  bool board = true;
+  /// Other objects standing on the table around the object (boxes and cylinders of random size
+  /// and colour, drawn per session; none touches the object's footprint), in [0, 30]. They
+  /// occlude the object now and then.
+  int clutter_objects = 0;
+
   /// Resolution of the board texture (px per metre of board), in [1000, 20000]; the texture's
   /// longer side must stay <= 8192 px. 5000 px/m keeps the cell edges crisp at 0.35 m with a
   /// 640x480, 45 deg camera (~1650 px/m on the image).
