@@ -379,6 +379,12 @@ PoseEvalResult EvaluatePoses(const fs::path& split_dir,
         }
         instance.scene_id = scene.scene_id();
         instance.im_id = image_id;
+        {
+          // The camera centre in O: p_OC = -R^T t.
+          const Eigen::Vector3d p_OC = -(gt.X_CO.rotation().transpose() * gt.X_CO.translation());
+          instance.view_elevation_deg =
+              std::atan2(p_OC.z(), std::hypot(p_OC.x(), p_OC.y())) * kRadToDeg;
+        }
         instance.obj_id = gt.obj_id;
         instance.gt_index = gt_index;
         object_totals.at(gt.obj_id).Add(instance);
@@ -424,6 +430,69 @@ PoseEvalResult EvaluatePoses(const fs::path& split_dir,
   return result;
 }
 
+RotationBreakdown BreakdownRotations(const PoseEvalResult& result) {
+  RotationBreakdown breakdown;
+  constexpr std::array<double, 6> kBandEdges = {-90, 0, 20, 40, 60, 90};
+  std::vector<std::vector<double>> errors(kBandEdges.size() - 1);
+  std::vector<int> within(kBandEdges.size() - 1, 0);
+  for (size_t b = 0; b + 1 < kBandEdges.size(); ++b) {
+    RotationBreakdown::Band band;
+    band.low_deg = kBandEdges[b];
+    band.high_deg = kBandEdges[b + 1];
+    breakdown.bands.push_back(band);
+  }
+  for (const InstancePoseEval& instance : result.instances) {
+    size_t b = 0;
+    while (b + 1 < breakdown.bands.size() && instance.view_elevation_deg >= kBandEdges[b + 1]) ++b;
+    RotationBreakdown::Band& band = breakdown.bands[b];
+    ++band.instances;
+    if (instance.ok_5cm5deg) ++within[b];
+    if (!instance.matched) continue;
+    ++band.matched;
+    errors[b].push_back(instance.orientation_error_deg);
+    size_t c = 0;
+    while (c + 1 < RotationBreakdown::kClassUpperDeg.size() &&
+           instance.orientation_error_deg >= RotationBreakdown::kClassUpperDeg[c]) {
+      ++c;
+    }
+    ++breakdown.classes[c];
+    if (instance.orientation_error_deg >= 135.0) ++band.flips;
+  }
+  for (size_t b = 0; b < breakdown.bands.size(); ++b) {
+    RotationBreakdown::Band& band = breakdown.bands[b];
+    if (!errors[b].empty())
+      band.median_orientation_error_deg = core::ComputeErrorStats(errors[b]).median;
+    band.rate_5cm5deg = band.instances > 0 ? static_cast<double>(within[b]) / band.instances : 0.0;
+  }
+  return breakdown;
+}
+
+namespace {
+
+nlohmann::json BreakdownToJson(const RotationBreakdown& breakdown) {
+  nlohmann::json classes = nlohmann::json::array();
+  double low = 0.0;
+  for (size_t c = 0; c < breakdown.classes.size(); ++c) {
+    classes.push_back({{"low_deg", low},
+                       {"high_deg", RotationBreakdown::kClassUpperDeg[c]},
+                       {"matched", breakdown.classes[c]}});
+    low = RotationBreakdown::kClassUpperDeg[c];
+  }
+  nlohmann::json bands = nlohmann::json::array();
+  for (const RotationBreakdown::Band& band : breakdown.bands) {
+    bands.push_back({{"low_deg", band.low_deg},
+                     {"high_deg", band.high_deg},
+                     {"instances", band.instances},
+                     {"matched", band.matched},
+                     {"median_orientation_error_deg", band.median_orientation_error_deg},
+                     {"rate_5cm5deg", band.rate_5cm5deg},
+                     {"flips", band.flips}});
+  }
+  return {{"error_classes", classes}, {"by_view_elevation", bands}};
+}
+
+}  // namespace
+
 nlohmann::json ToJson(const PoseEvalResult& result) {
   nlohmann::json config = {{"obj_ids", result.config.obj_ids},
                            {"min_visib_fract", result.config.min_visib_fract},
@@ -439,7 +508,8 @@ nlohmann::json ToJson(const PoseEvalResult& result) {
           {"overall", RowToJson(result.overall)},
           {"evaluated_instances", result.instances.size()},
           {"unmatched_predictions", result.unmatched_predictions},
-          {"mean_time_s", result.mean_time_s}};
+          {"mean_time_s", result.mean_time_s},
+          {"rotation_breakdown", BreakdownToJson(BreakdownRotations(result))}};
 }
 
 std::string ToMarkdown(const PoseEvalResult& result, const std::map<int, std::string>& names) {
@@ -482,6 +552,27 @@ std::string ToMarkdown(const PoseEvalResult& result, const std::map<int, std::st
   for (const ObjectPoseEval& row : result.objects) errors_row(ObjectName(row.obj_id, names), row);
   errors_row("all", result.overall);
 
+  const RotationBreakdown breakdown = BreakdownRotations(result);
+  if (result.overall.matched > 0) {
+    out << "\n## Where the rotation fails (all objects)\n\n";
+    out << "Matched instances by orientation error; flips (135-180 deg: front taken for back, "
+           "or upside down) are a failure of their own kind.\n\n";
+    out << "| < 5 deg | 5-15 | 15-45 | 45-90 | 90-135 | flips, 135-180 |\n";
+    out << "|---:|---:|---:|---:|---:|---:|\n|";
+    for (const int count : breakdown.classes) out << " " << count << " |";
+    out << "\n\nBy the camera's elevation above the object's x-y plane (true pose):\n\n";
+    out << "| Elevation (deg) | Instances | Median orientation error (deg) | " << pose_title
+        << " (%) | Flips |\n";
+    out << "|---|---:|---:|---:|---:|\n";
+    for (const RotationBreakdown::Band& band : breakdown.bands) {
+      if (band.instances == 0) continue;
+      out << "| " << ShortNumber(band.low_deg) << " to " << ShortNumber(band.high_deg) << " | "
+          << band.instances << " | "
+          << (band.matched > 0 ? Fixed(band.median_orientation_error_deg, 1) : "n/a") << " | "
+          << Percent(band.rate_5cm5deg) << " | " << band.flips << " |\n";
+    }
+  }
+
   std::vector<std::string> notes;
   std::vector<std::string> symmetric;
   for (const ObjectPoseEval& row : result.objects) {
@@ -515,7 +606,7 @@ void WritePoseEvalReport(const fs::path& out_dir, const PoseEvalResult& result,
   io::WriteFileAtomically(out_dir / "eval.md", ToMarkdown(result, names));
   std::string csv =
       "scene_id,im_id,obj_id,gt_index,matched,score,position_error_m,orientation_error_deg,"
-      "add_error_m,proj2d_px,ok_5cm5deg,ok_add,ok_proj2d\n";
+      "add_error_m,proj2d_px,ok_5cm5deg,ok_add,ok_proj2d,view_elevation_deg\n";
   for (const InstancePoseEval& i : result.instances) {
     csv += std::to_string(i.scene_id) + "," + std::to_string(i.im_id) + "," +
            std::to_string(i.obj_id) + "," + std::to_string(i.gt_index) + "," +
@@ -523,7 +614,7 @@ void WritePoseEvalReport(const fs::path& out_dir, const PoseEvalResult& result,
            CsvNumber(i.position_error_m) + "," + CsvNumber(i.orientation_error_deg) + "," +
            CsvNumber(i.add_error_m) + "," + CsvNumber(i.proj2d_px) + "," +
            (i.ok_5cm5deg ? "1" : "0") + "," + (i.ok_add ? "1" : "0") + "," +
-           (i.ok_proj2d ? "1" : "0") + "\n";
+           (i.ok_proj2d ? "1" : "0") + "," + CsvNumber(i.view_elevation_deg) + "\n";
   }
   io::WriteFileAtomically(out_dir / "instances.csv", csv);
 }

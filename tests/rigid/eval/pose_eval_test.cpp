@@ -3,6 +3,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <tuple>
+
 #include <cmath>
 #include <limits>
 #include <nlohmann/json.hpp>
@@ -585,11 +587,43 @@ TEST(PoseEvalReport, WritesJsonMarkdownAndInstanceCsv) {
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 4);
   EXPECT_EQ(csv.substr(0, csv.find('\n')),
             "scene_id,im_id,obj_id,gt_index,matched,score,position_error_m,"
-            "orientation_error_deg,add_error_m,proj2d_px,ok_5cm5deg,ok_add,ok_proj2d");
+            "orientation_error_deg,add_error_m,proj2d_px,ok_5cm5deg,ok_add,ok_proj2d,"
+            "view_elevation_deg");
   EXPECT_THAT(csv, HasSubstr("\n0,0,1,0,1,0.75,"));
-  EXPECT_THAT(csv, HasSubstr(",1,1,0\n"));
-  EXPECT_THAT(csv, HasSubstr("\n0,0,2,1,0,0.0,0.0,0.0,0.0,0.0,0,0,0\n"));
-  EXPECT_THAT(csv, HasSubstr("\n0,1,1,0,0,0.0,0.0,0.0,0.0,0.0,0,0,0\n"));
+  EXPECT_THAT(csv, HasSubstr(",1,1,0,"));
+  EXPECT_THAT(csv, HasSubstr("\n0,0,2,1,0,0.0,0.0,0.0,0.0,0.0,0,0,0,"));
+  EXPECT_THAT(csv, HasSubstr("\n0,1,1,0,0,0.0,0.0,0.0,0.0,0.0,0,0,0,"));
+}
+
+TEST(PoseEvalReport, RotationBreakdownSeparatesFlipsAndBandsByElevation) {
+  PoseEvalResult result;
+  // (elevation, matched, orientation error, within 5cm/5deg)
+  const std::vector<std::tuple<double, bool, double, bool>> cases = {
+      {-10, true, 2, true},  {10, true, 10, false},   {30, true, 170, false},
+      {30, true, 20, false}, {50, false, 0, false},   {80, true, 100, false},
+      {85, true, 4, true},   {89.9, true, 140, false}};
+  for (const auto& [elevation, matched, error, ok] : cases) {
+    InstancePoseEval instance;
+    instance.view_elevation_deg = elevation;
+    instance.matched = matched;
+    instance.orientation_error_deg = error;
+    instance.ok_5cm5deg = ok;
+    result.instances.push_back(instance);
+  }
+  const RotationBreakdown breakdown = BreakdownRotations(result);
+  EXPECT_EQ(breakdown.classes, (std::array<int, 6>{2, 1, 1, 0, 1, 2}));
+  ASSERT_EQ(breakdown.bands.size(), 5u);
+  EXPECT_EQ(breakdown.bands[0].instances, 1);  // below the x-y plane
+  EXPECT_EQ(breakdown.bands[2].instances, 2);  // 20-40
+  EXPECT_EQ(breakdown.bands[2].flips, 1);
+  EXPECT_EQ(breakdown.bands[3].matched, 0);    // 40-60: one unmatched
+  EXPECT_EQ(breakdown.bands[4].instances, 3);  // 60-90
+  EXPECT_EQ(breakdown.bands[4].flips, 1);
+  EXPECT_DOUBLE_EQ(breakdown.bands[4].median_orientation_error_deg, 100.0);
+  EXPECT_NEAR(breakdown.bands[4].rate_5cm5deg, 1.0 / 3.0, 1e-12);
+  result.overall.matched = 7;
+  EXPECT_THAT(ToMarkdown(result), HasSubstr("| 2 | 1 | 1 | 0 | 1 | 2 |"));
+  EXPECT_EQ(ToJson(result).at("rotation_breakdown").at("by_view_elevation").size(), 5u);
 }
 
 TEST(PoseEvalReport, MarkdownTitlesFollowTheConfigAndEscapeNames) {

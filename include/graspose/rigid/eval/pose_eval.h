@@ -22,6 +22,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <filesystem>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -98,7 +99,37 @@ struct InstancePoseEval {
   bool ok_5cm5deg = false;
   bool ok_add = false;
   bool ok_proj2d = false;
+  /// The camera's elevation above the object's x-y plane seen from its origin (deg, in
+  /// [-90, 90]), from the true pose: 90 looks straight down the object's z axis (down on an
+  /// object standing on a table, for graspose's object frame). Set for every instance.
+  double view_elevation_deg = 0.0;
 };
+
+/// Where the rotation fails, from the matched instances of a PoseEvalResult.
+struct RotationBreakdown {
+  /// Upper bounds (deg) of the orientation-error classes: [0, 5), [5, 15), [15, 45),
+  /// [45, 90), [90, 135), [135, 180]. The last holds the flips: a rotation by about 180 deg
+  /// about some axis (front taken for back), a failure of another kind than a large error.
+  static constexpr std::array<double, 6> kClassUpperDeg = {5, 15, 45, 90, 135, 180};
+  /// Matched instances per class.
+  std::array<int, 6> classes{};
+  /// Per band of view elevation: [-90, 0), [0, 20), [20, 40), [40, 60), [60, 90].
+  struct Band {
+    double low_deg = 0.0;
+    double high_deg = 0.0;
+    /// Instances evaluated in the band, and matched.
+    int instances = 0;
+    int matched = 0;
+    /// Median orientation error (deg) of the matched ones (0 when none).
+    double median_orientation_error_deg = 0.0;
+    /// Fraction of the band's instances within the 5cm/5deg thresholds.
+    double rate_5cm5deg = 0.0;
+    /// Matched instances with an orientation error of 135 deg or more.
+    int flips = 0;
+  };
+  std::vector<Band> bands;
+};
+
 
 /// Everything EvaluatePoses found.
 struct PoseEvalResult {
@@ -128,13 +159,17 @@ PoseEvalResult EvaluatePoses(const std::filesystem::path& split_dir,
                              const std::vector<io::PosePrediction>& predictions,
                              const PoseEvalConfig& config = {});
 
-/// The result as JSON: config, per-object rows, overall row, counts and mean time (not the
-/// per-instance list).
+/// The breakdown of `result`'s instances (all objects pooled).
+RotationBreakdown BreakdownRotations(const PoseEvalResult& result);
+
+/// The result as JSON: config, per-object rows, overall row, counts, mean time and the
+/// rotation breakdown (not the per-instance list).
 nlohmann::json ToJson(const PoseEvalResult& result);
 
 /// Markdown tables: one like thesis Table 4.1 (object, instances, 5cm/5deg %, ADD(-S) 10% %,
 /// 2D 5 px %), one like Table 4.2 (object, mean position error cm, mean orientation error deg),
-/// with the pooled "all" row, and a note for every object whose ADD used box corners. Object
+/// with the pooled "all" row, where the rotation fails (error classes, flips apart, and the
+/// error by view elevation), and a note for every object whose ADD used box corners. Object
 /// names come from `names` (obj_id -> name) when given, else "obj_000001".
 std::string ToMarkdown(const PoseEvalResult& result, const std::map<int, std::string>& names = {});
 
