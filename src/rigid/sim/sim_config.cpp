@@ -115,9 +115,9 @@ void SimCaptureConfig::ValidateOrThrow() const {
   CheckRange(light_intensity_range, 0.0, 1.0, false, "light_intensity_range");
   CheckRange(light_temperature_range_k, 1500.0, 12000.0, false, "light_temperature_range_k");
   CheckRange(ambient_range, 0.0, 1.0, false, "ambient_range");
-  GRASPOSE_CHECK_ARG(clutter_objects >= 0 && clutter_objects <= 30,
-                     "SimCaptureConfig: clutter_objects (" << clutter_objects
-                                                           << ") must lie in [0, 30]");
+  GRASPOSE_CHECK_ARG(
+      clutter_objects >= 0 && clutter_objects <= 30,
+      "SimCaptureConfig: clutter_objects (" << clutter_objects << ") must lie in [0, 30]");
   CheckValue(board_texture_px_per_m, 1000.0, 20000.0, false, "board_texture_px_per_m");
   CheckValue(board_margin_m, 0.0, 0.2, false, "board_margin_m");
   CheckValue(board_specular, 0.0, 1.0, false, "board_specular");

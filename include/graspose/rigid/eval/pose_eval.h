@@ -130,7 +130,6 @@ struct RotationBreakdown {
   std::vector<Band> bands;
 };
 
-
 /// Everything EvaluatePoses found.
 struct PoseEvalResult {
   /// The split evaluated and the config used.
