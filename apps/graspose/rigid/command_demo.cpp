@@ -322,6 +322,8 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
       stage_s["sessions"] += SecondsSince(t);
       t = std::chrono::steady_clock::now();
       rigid::ApeEstimator estimator(model, train_config.device);
+      rigid::WritePoseEvalProtocol(dir / "test_session" / "ground_truth", kNewSession);
+      rigid::WritePoseEvalProtocol(same_split, kSameSession);
       const int every = std::max(1, settings->test_frames / std::max(1, settings->overlays));
       const rigid::PoseEvalResult evaluation =
           EvaluateOn(estimator, object, name, dir / "test_session" / "ground_truth", dir / "eval",

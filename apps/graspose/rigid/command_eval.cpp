@@ -26,6 +26,7 @@ struct EvalOptions {
   bool refine_boxes = false;
   double min_visib_fract = 0.1;
   int64_t max_images = 0;
+  std::string protocol;
 };
 
 }  // namespace
@@ -60,6 +61,9 @@ Command RegisterEvalCommand(CLI::App& parent, GlobalOptions& options) {
       ->check(CLI::ExistingDirectory);
   command.app->add_option("--out", settings->out, "Folder for the report (created)")->required();
   command.app->add_option("--obj-id", settings->obj_ids, "Objects to evaluate (default: all)");
+  command.app->add_option("--protocol", settings->protocol,
+                          "What the split tests, for the report's title (default: the split's "
+                          "protocol.json, as graspose demo writes it)");
   command.app->add_flag("--ground-truth-boxes", settings->ground_truth_boxes,
                         "With --model: crop around the true 2D boxes (scores the pose networks "
                         "without the detector)");
@@ -103,7 +107,8 @@ Command RegisterEvalCommand(CLI::App& parent, GlobalOptions& options) {
     } else {
       predictions = io::ReadBopResultsCsv(settings->predictions);
     }
-    const rigid::PoseEvalResult evaluation = rigid::EvaluatePoses(split, predictions, config);
+    rigid::PoseEvalResult evaluation = rigid::EvaluatePoses(split, predictions, config);
+    if (!settings->protocol.empty()) evaluation.protocol = settings->protocol;
     rigid::WritePoseEvalReport(settings->out, evaluation, names);
     CommandResult result;
     result.data = rigid::ToJson(evaluation);

@@ -350,6 +350,11 @@ PoseEvalResult EvaluatePoses(const fs::path& split_dir,
 
   PoseEvalResult result;
   result.split_dir = split_dir;
+  if (fs::is_regular_file(split_dir / kPoseEvalProtocolFile)) {
+    const nlohmann::json protocol = io::ReadJsonFile(split_dir / kPoseEvalProtocolFile);
+    io::JsonFields fields(protocol, (split_dir / kPoseEvalProtocolFile).string());
+    result.protocol = fields.Required<std::string>("protocol");
+  }
   result.config = config;
   std::map<int, RowTotals> object_totals;
   for (int obj_id : evaluated_objects) object_totals[obj_id];
@@ -430,6 +435,10 @@ PoseEvalResult EvaluatePoses(const fs::path& split_dir,
   return result;
 }
 
+void WritePoseEvalProtocol(const fs::path& split_dir, const std::string& protocol) {
+  io::WriteJsonFile(split_dir / kPoseEvalProtocolFile, nlohmann::json{{"protocol", protocol}});
+}
+
 RotationBreakdown BreakdownRotations(const PoseEvalResult& result) {
   RotationBreakdown breakdown;
   constexpr std::array<double, 6> kBandEdges = {-90, 0, 20, 40, 60, 90};
@@ -503,6 +512,7 @@ nlohmann::json ToJson(const PoseEvalResult& result) {
   nlohmann::json objects = nlohmann::json::array();
   for (const ObjectPoseEval& row : result.objects) objects.push_back(RowToJson(row));
   return {{"split_dir", result.split_dir.string()},
+          {"protocol", result.protocol},
           {"config", std::move(config)},
           {"objects", std::move(objects)},
           {"overall", RowToJson(result.overall)},
@@ -519,7 +529,7 @@ std::string ToMarkdown(const PoseEvalResult& result, const std::map<int, std::st
   const std::string add_title = "ADD(-S) " + ShortNumber(config.add_fraction * 100.0) + "%";
   const std::string proj_title = "2D " + ShortNumber(config.projection_2d_px) + " px";
   std::ostringstream out;
-  out << "# Pose evaluation\n\n";
+  out << "# Pose evaluation" << (result.protocol.empty() ? "" : ": " + result.protocol) << "\n\n";
   out << "Split `" << result.split_dir.string() << "`: " << result.overall.instances
       << " ground-truth instances evaluated (visib_fract >= " << ShortNumber(config.min_visib_fract)
       << "), " << result.overall.matched << " matched; " << result.unmatched_predictions

@@ -390,6 +390,8 @@ TEST(CliDemo, RunsEveryStageAndResumes) {
   const nlohmann::json again_report = nlohmann::json::parse(again.out);
   EXPECT_EQ(again_report.at("drill").at("evaluated_instances"), 6);
   EXPECT_EQ(again_report.at("drill").at("protocol"), "new session, no board");
+  EXPECT_THAT(io::ReadFileToString(dir / "demo" / "drill" / "eval_same_session" / "eval.md"),
+              HasSubstr("# Pose evaluation: same session, unseen backgrounds"));
   // The training sessions' last 10% of views: one of each session's 12 frames.
   EXPECT_EQ(again_report.at("drill").at("same_session").at("evaluated_instances"), 2);
   // A finished model is reused when --steps changes, and the report names its own steps.

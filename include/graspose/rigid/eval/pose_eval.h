@@ -135,6 +135,10 @@ struct PoseEvalResult {
   /// The split evaluated and the config used.
   std::filesystem::path split_dir;
   PoseEvalConfig config;
+  /// What the split tests, named plainly in the report's title ("new session, no board",
+  /// "same session, unseen backgrounds"): the split's kPoseEvalProtocolFile when it has one
+  /// (EvaluatePoses reads it), else empty; callers may set it.
+  std::string protocol;
   /// Per object, ascending obj_id.
   std::vector<ObjectPoseEval> objects;
   /// All objects pooled (obj_id 0; rates over all instances, means over all matched ones).
@@ -157,6 +161,12 @@ struct PoseEvalResult {
 PoseEvalResult EvaluatePoses(const std::filesystem::path& split_dir,
                              const std::vector<io::PosePrediction>& predictions,
                              const PoseEvalConfig& config = {});
+
+/// A split's file naming what it tests: {"protocol": "new session, no board"}.
+inline constexpr const char* kPoseEvalProtocolFile = "protocol.json";
+
+/// Writes `split_dir`/kPoseEvalProtocolFile atomically.
+void WritePoseEvalProtocol(const std::filesystem::path& split_dir, const std::string& protocol);
 
 /// The breakdown of `result`'s instances (all objects pooled).
 RotationBreakdown BreakdownRotations(const PoseEvalResult& result);
