@@ -23,7 +23,7 @@ struct BopInfoOptions {
 // The model file of `obj_id` in the dataset's models folder (obj_NNNNNN.ply), if present.
 std::optional<std::filesystem::path> BopModelMesh(const std::filesystem::path& models_dir,
                                                   int obj_id) {
-  const std::filesystem::path mesh = models_dir / ("obj_" + io::BopIdString(obj_id) + ".ply");
+  const std::filesystem::path mesh = models_dir / io::BopModelFileName(obj_id);
   if (std::filesystem::is_regular_file(mesh)) return mesh;
   return std::nullopt;
 }

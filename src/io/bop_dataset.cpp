@@ -627,6 +627,8 @@ std::optional<std::string> BopRotationProblem(const Eigen::Matrix3d& R, double* 
   return std::nullopt;
 }
 
+std::string BopModelFileName(int obj_id) { return "obj_" + BopIdString(obj_id) + ".ply"; }
+
 std::string BopIdString(int id) {
   CheckId(id, "BOP id");
   std::string text = std::to_string(id);

@@ -142,6 +142,24 @@ struct DistributedGroup::State {
     std::vector<torch::Tensor> tensors = {tensor};
     Wait(group->allreduce(tensors));
   }
+
+  // Replaces each of `tensors` by its mean over the ranks, in one all-reduce of them all
+  // flattened into one tensor; `what` names the operation in errors.
+  void AverageInPlace(std::vector<torch::Tensor>& tensors, const std::string& what) {
+    if (tensors.empty()) return;
+    std::vector<torch::Tensor> flat_parts;
+    flat_parts.reserve(tensors.size());
+    for (const torch::Tensor& tensor : tensors) flat_parts.push_back(tensor.reshape({-1}));
+    torch::Tensor flat = torch::cat(flat_parts);
+    Run(what, [&] { AllReduceSum(flat); });
+    flat.div_(static_cast<double>(config.world_size));
+    int64_t offset = 0;
+    for (torch::Tensor& tensor : tensors) {
+      const int64_t n = tensor.numel();
+      tensor.copy_(flat.narrow(0, offset, n).view_as(tensor));
+      offset += n;
+    }
+  }
 };
 
 DistributedGroup::DistributedGroup(const DistributedConfig& config)
@@ -220,19 +238,7 @@ void DistributedGroup::AverageGradients(torch::nn::Module& module) {
     if (!parameter.grad().defined()) parameter.mutable_grad() = torch::zeros_like(parameter);
     grads.push_back(parameter.grad());
   }
-  if (grads.empty()) return;
-  std::vector<torch::Tensor> flat_parts;
-  flat_parts.reserve(grads.size());
-  for (const torch::Tensor& grad : grads) flat_parts.push_back(grad.reshape({-1}));
-  torch::Tensor flat = torch::cat(flat_parts);
-  state_->Run("averaging the gradients", [&] { state_->AllReduceSum(flat); });
-  flat.div_(static_cast<double>(world_size()));
-  int64_t offset = 0;
-  for (torch::Tensor& grad : grads) {
-    const int64_t n = grad.numel();
-    grad.copy_(flat.narrow(0, offset, n).view_as(grad));
-    offset += n;
-  }
+  state_->AverageInPlace(grads, "averaging the gradients");
 }
 
 void DistributedGroup::AverageBuffers(torch::nn::Module& module) {
@@ -241,18 +247,7 @@ void DistributedGroup::AverageBuffers(torch::nn::Module& module) {
   for (const torch::Tensor& buffer : module.buffers()) {
     if (buffer.is_floating_point()) buffers.push_back(buffer);
   }
-  if (buffers.empty()) return;
-  std::vector<torch::Tensor> flat_parts;
-  for (const torch::Tensor& buffer : buffers) flat_parts.push_back(buffer.reshape({-1}));
-  torch::Tensor flat = torch::cat(flat_parts);
-  state_->Run("averaging the batch-norm statistics", [&] { state_->AllReduceSum(flat); });
-  flat.div_(static_cast<double>(world_size()));
-  int64_t offset = 0;
-  for (torch::Tensor& buffer : buffers) {
-    const int64_t n = buffer.numel();
-    buffer.copy_(flat.narrow(0, offset, n).view_as(buffer));
-    offset += n;
-  }
+  state_->AverageInPlace(buffers, "averaging the batch-norm statistics");
 }
 
 void DistributedGroup::AverageValues(std::vector<double>* values) {

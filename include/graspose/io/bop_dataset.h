@@ -87,6 +87,10 @@ inline constexpr int kBopMaxId = 999999;
 /// outside [0, kBopMaxId].
 std::string BopIdString(int id);
 
+/// The file name of object `obj_id`'s model in a BOP models folder ("obj_000042.ply"). Throws
+/// std::invalid_argument for a bad id.
+std::string BopModelFileName(int obj_id);
+
 // ---------------------------------------------------------------------------------------------
 // Objects: models/models_info.json
 

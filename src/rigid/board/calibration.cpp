@@ -48,7 +48,9 @@ double Median(std::vector<double> values) {
   return values[middle];
 }
 
-// Variance of the Laplacian of `grey` inside the convex hull of `points`.
+// Variance of the Laplacian of `grey` inside the convex hull of `points`. The Laplacian is taken
+// over the hull's bounding box only (a view into `grey`, so OpenCV reads the pixels around it
+// as the whole image's filter would).
 double Sharpness(const cv::Mat& grey, const std::vector<Eigen::Vector2d>& points) {
   std::vector<cv::Point> pixels;
   pixels.reserve(points.size());
@@ -57,13 +59,25 @@ double Sharpness(const cv::Mat& grey, const std::vector<Eigen::Vector2d>& points
   }
   std::vector<cv::Point> hull;
   cv::convexHull(pixels, hull);
-  cv::Mat mask(grey.size(), CV_8UC1, cv::Scalar(0));
+  const cv::Rect box = cv::boundingRect(hull) & cv::Rect(0, 0, grey.cols, grey.rows);
+  if (box.empty()) return 0.0;
+  for (cv::Point& corner : hull) corner -= box.tl();
+  cv::Mat mask(box.size(), CV_8UC1, cv::Scalar(0));
   cv::fillConvexPoly(mask, hull, cv::Scalar(255));
   cv::Mat laplacian;
-  cv::Laplacian(grey, laplacian, CV_64F);
+  cv::Laplacian(grey(box), laplacian, CV_64F);
   cv::Scalar mean, deviation;
   cv::meanStdDev(laplacian, mean, deviation, mask);
   return deviation[0] * deviation[0];
+}
+
+// The index of the coverage-grid cell (row-major) that pixel `p` of a `size` image falls in.
+int CoverageCell(const Eigen::Vector2d& p, const cv::Size& size, const CalibrationConfig& config) {
+  const int cx = std::clamp(static_cast<int>(p.x() / size.width * config.coverage_cells_x), 0,
+                            config.coverage_cells_x - 1);
+  const int cy = std::clamp(static_cast<int>(p.y() / size.height * config.coverage_cells_y), 0,
+                            config.coverage_cells_y - 1);
+  return cy * config.coverage_cells_x + cx;
 }
 
 // The mean distance (px) between the points two views share, or infinity when they share
@@ -329,13 +343,7 @@ CalibrationResult CameraCalibrator::Solve() const {
   }
   // 4. Coverage-greedy selection.
   const cv::Size size = state_->size;
-  const auto cell_of = [&](const Eigen::Vector2d& p) {
-    const int cx = std::clamp(static_cast<int>(p.x() / size.width * config.coverage_cells_x), 0,
-                              config.coverage_cells_x - 1);
-    const int cy = std::clamp(static_cast<int>(p.y() / size.height * config.coverage_cells_y), 0,
-                              config.coverage_cells_y - 1);
-    return cy * config.coverage_cells_x + cx;
-  };
+  const auto cell_of = [&](const Eigen::Vector2d& p) { return CoverageCell(p, size, config); };
   std::vector<double> coverage(
       static_cast<size_t>(config.coverage_cells_x * config.coverage_cells_y), 0.0);
   std::vector<size_t> selected;
@@ -468,11 +476,8 @@ cv::Mat DrawCalibrationCoverage(const CalibrationResult& result, const Calibrati
     used.push_back(&view);
     if (view.status != "used") continue;
     for (const Eigen::Vector2d& p : view.points_px) {
-      const int cx = std::clamp(static_cast<int>(p.x() / width * config.coverage_cells_x), 0,
-                                config.coverage_cells_x - 1);
-      const int cy = std::clamp(static_cast<int>(p.y() / height * config.coverage_cells_y), 0,
-                                config.coverage_cells_y - 1);
-      most = std::max(most, ++cells[static_cast<size_t>(cy * config.coverage_cells_x + cx)]);
+      const int cell = CoverageCell(p, cv::Size(width, height), config);
+      most = std::max(most, ++cells[static_cast<size_t>(cell)]);
     }
   }
   for (int cy = 0; cy < config.coverage_cells_y; ++cy) {

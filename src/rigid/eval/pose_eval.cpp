@@ -98,7 +98,7 @@ std::string SearchedFolders(const fs::path& root) {
 ObjectModel LoadObjectModel(const fs::path& root, const io::BopObjectInfo& info) {
   ObjectModel model;
   model.info = info;
-  const std::string mesh_name = "obj_" + io::BopIdString(info.obj_id) + ".ply";
+  const std::string mesh_name = io::BopModelFileName(info.obj_id);
   if (const std::optional<fs::path> mesh_path = FindModelFile(root, mesh_name)) {
     const io::Mesh mesh = io::ReadPlyMesh(*mesh_path, kBopModelScaleToM);
     GRASPOSE_CHECK_ARG(mesh.vertices.cols() > 0,

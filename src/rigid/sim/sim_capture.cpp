@@ -117,7 +117,7 @@ SimCaptureSummary RunSimCapture(const BoardConfig& board, const SimObject& objec
   ObjectConfig object_file = object.config;
   const fs::path models_dir = ground_truth / "models";
   if (object.mesh) {
-    const std::string model_name = "obj_" + io::BopIdString(object.config.obj_id) + ".ply";
+    const std::string model_name = io::BopModelFileName(object.config.obj_id);
     io::WritePlyMesh(models_dir / model_name, *object.mesh, 1e-3);
     object_file.mesh = fs::path("ground_truth") / "models" / model_name;
     object_file.mesh_scale_to_m = 1e-3;

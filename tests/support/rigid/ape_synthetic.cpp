@@ -14,6 +14,13 @@
 #include "graspose/io/ply.h"
 
 namespace graspose::testing {
+namespace {
+
+// The box faces as corner indices (Box3::Corners: bit 0 x, bit 1 y, bit 2 z).
+constexpr std::array<std::array<int, 4>, 6> kBoxFaces = {
+    {{0, 1, 3, 2}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 3, 7, 6}, {0, 2, 6, 4}, {1, 3, 7, 5}}};
+
+}  // namespace
 
 rigid::ObjectConfig SyntheticApeObject() {
   rigid::ObjectConfig object;
@@ -43,9 +50,6 @@ void WriteSyntheticApeSplit(const std::filesystem::path& split_dir, int images, 
   const camera::Intrinsics K = SyntheticApeCamera();
   const camera::PinholeCamera camera(K);
   const Eigen::Matrix<double, 3, 8> corners = object.Box().Corners();
-  // Faces as corner indices (Box3::Corners: bit 0 x, bit 1 y, bit 2 z).
-  const std::array<std::array<int, 4>, 6> faces = {
-      {{0, 1, 3, 2}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 3, 7, 6}, {0, 2, 6, 4}, {1, 3, 7, 5}}};
   const std::array<cv::Scalar, 6> colours = {cv::Scalar(40, 40, 220),  cv::Scalar(40, 220, 40),
                                              cv::Scalar(220, 40, 40),  cv::Scalar(40, 220, 220),
                                              cv::Scalar(220, 40, 220), cv::Scalar(220, 220, 40)};
@@ -64,13 +68,13 @@ void WriteSyntheticApeSplit(const std::filesystem::path& split_dir, int images, 
     std::vector<std::pair<double, int>> order;
     for (int f = 0; f < 6; ++f) {
       double depth = 0.0;
-      for (const int c : faces[f]) depth += (X_CO * corners.col(c)).z();
+      for (const int c : kBoxFaces[f]) depth += (X_CO * corners.col(c)).z();
       order.emplace_back(-depth, f);
     }
     std::sort(order.begin(), order.end());
     for (const auto& [depth, f] : order) {
       std::vector<cv::Point> polygon;
-      for (const int c : faces[f]) {
+      for (const int c : kBoxFaces[f]) {
         const Eigen::Vector2d p = *camera.Project(X_CO * corners.col(c));
         polygon.emplace_back(static_cast<int>(std::lround(p.x())),
                              static_cast<int>(std::lround(p.y())));
@@ -104,10 +108,6 @@ void WriteSyntheticApeSplit(const std::filesystem::path& split_dir, int images, 
 }
 
 namespace {
-
-// The box faces as corner indices (Box3::Corners: bit 0 x, bit 1 y, bit 2 z).
-constexpr std::array<std::array<int, 4>, 6> kBoxFaces = {
-    {{0, 1, 3, 2}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 3, 7, 6}, {0, 2, 6, 4}, {1, 3, 7, 5}}};
 
 // Face colours (BGR) of object `obj_id` of the LINEMOD-layout dataset: each object its own hues.
 cv::Scalar LinemodFaceColour(int obj_id, int face) {
@@ -243,8 +243,8 @@ void WriteSyntheticLinemodDataset(const std::filesystem::path& root, int train_i
     info.min_m = box.min_O;
     info.size_m = box.Size();
     models.emplace(obj_id, info);
-    io::WritePlyMesh(root / "models" / ("obj_" + io::BopIdString(obj_id) + ".ply"),
-                     ColouredBoxMesh(obj_id, box), /*scale_to_m=*/1e-3);
+    io::WritePlyMesh(root / "models" / io::BopModelFileName(obj_id), ColouredBoxMesh(obj_id, box),
+                     /*scale_to_m=*/1e-3);
   }
   io::WriteBopModelsInfo(root / "models" / "models_info.json", models);
   WriteLinemodScene(root / "train" / "000001", train_images, rng);
