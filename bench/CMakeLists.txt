@@ -16,6 +16,7 @@ graspose_bench(NAME ape_compare_bench SOURCES ape_compare_bench.cpp DEPS graspos
 graspose_bench(NAME cloth_world_bench SOURCES cloth_world_bench.cpp DEPS graspose::cloth_dataset graspose::core)
 # Plain executable: the dataset-size plot of bench/cloth_dataset_size.sh.
 graspose_bench(NAME cloth_size_plot SOURCES cloth_size_plot.cpp DEPS graspose::learn graspose::io graspose::core)
+graspose_bench(NAME ape_scaling_plot SOURCES ape_scaling_plot.cpp DEPS graspose::learn graspose::core)
 # Plain executable: edge classification time and accuracy per patch budget.
 graspose_bench(NAME cloth_edges_bench SOURCES cloth_edges_bench.cpp DEPS graspose::cloth_train graspose::io graspose::core opencv_imgcodecs)
 # The next-best-view policy's action time (encoder, estimator, actor).

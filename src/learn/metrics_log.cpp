@@ -306,6 +306,9 @@ void WriteTrainingCurvePng(const std::vector<MetricsEntry>& entries, const fs::p
     const cv::Scalar colour = kPalette[k % kPalette.size()];
     std::optional<cv::Point> previous;
     for (const MetricsEntry& entry : entries) {
+      if (options.join_across_absent && keys[k] != "lr" && entry.values.count(keys[k]) == 0) {
+        continue;
+      }
       const double value = ValueOf(entry, keys[k]);
       if (!drawable(value)) {
         previous.reset();

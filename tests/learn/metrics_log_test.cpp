@@ -204,6 +204,30 @@ TEST(TrainingCurve, LogScaleSkipsNonPositiveAndNonFiniteValues) {
   EXPECT_GT(CountColour(image, kSecondCurve), 300);  // The learning rate.
 }
 
+TEST(TrainingCurve, KeysMeasuredAtDifferentStepsAreJoinedWhenAsked) {
+  // Two keys on alternating entries (a study's runs at different budgets): by default each
+  // point stands alone, joined they make two lines.
+  std::vector<MetricsEntry> entries;
+  for (int64_t step = 0; step <= 1000; step += 100) {
+    MetricsEntry entry;
+    entry.step = step;
+    entry.values[step % 200 == 0 ? "loss" : "val_rotation_deg"] =
+        (step % 200 == 0 ? 1.0 : 2.0) + 0.001 * static_cast<double>(step);
+    entries.push_back(entry);
+  }
+  TempDir temp;
+  const auto path = temp / "study.png";
+  TrainingCurveOptions options;
+  WriteTrainingCurvePng(entries, path, {"loss", "val_rotation_deg"}, options);
+  const int dots = CountColour(io::ReadColorImage(path), kFirstCurve);
+  options.join_across_absent = true;
+  WriteTrainingCurvePng(entries, path, {"loss", "val_rotation_deg"}, options);
+  const cv::Mat joined = io::ReadColorImage(path);
+  EXPECT_GT(CountColour(joined, kFirstCurve), 300);
+  EXPECT_GT(CountColour(joined, kSecondCurve), 300);
+  EXPECT_LT(dots, 150);
+}
+
 TEST(TrainingCurve, RejectsUnknownKeysAndNothingToDraw) {
   TempDir temp;
   const std::vector<MetricsEntry> entries = {Entry(0, 1.0), Entry(1, 0.5)};

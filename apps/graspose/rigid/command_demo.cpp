@@ -46,12 +46,17 @@ struct DemoOptions {
   int64_t seed = 1;
   std::string config;
   int overlays = 12;
+  int workspace_frames = 200;
 };
 
 using core::SecondsSince;
 
 // Objects on the table of the held-out session.
 constexpr int kHeldOutClutter = 6;
+// Objects on the table of the workspace pictures training blends onto, and the share of
+// procedural backgrounds drawn beside them (docs/BENCHMARKS.md, "Rigid objects IX").
+constexpr int kWorkspaceClutter = 8;
+constexpr double kWorkspaceProceduralShare = 0.5;
 // The two protocols every report names.
 constexpr const char* kNewSession = "new session, no board";
 constexpr const char* kSameSession = "same session, unseen backgrounds";
@@ -81,6 +86,19 @@ rigid::SimCaptureConfig SessionConfig(int frames, int64_t seed, bool held_out) {
     config.frame_format = rigid::SimFrameFormat::kNone;
     config.video_file = "session.avi";
   }
+  return config;
+}
+
+// Pictures of the workspace without the object (another table, lights and clutter, no board),
+// as a user would film their table before putting the object on it: training backgrounds.
+rigid::SimCaptureConfig WorkspaceConfig(int frames, int64_t seed) {
+  rigid::SimCaptureConfig config;
+  config.frames = frames;
+  config.seed = seed;
+  config.board = false;
+  config.draw_object = false;
+  config.clutter_objects = kWorkspaceClutter;
+  config.frame_format = rigid::SimFrameFormat::kJpg;
   return config;
 }
 
@@ -208,7 +226,8 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
       "  graspose demo --out out/demo\n"
       "  graspose demo --out out/quick --objects drill --frames 120 --test-frames 40 --steps 200\n"
       "Per object, <out>/<object>/ holds session/, session_2/, ... (training sessions, each with\n"
-      "its own table and lights), labels/, labels_2/, ... (capture), model/ (graspose train),\n"
+      "its own table and lights), labels/, labels_2/, ... (capture), workspace/ (the table\n"
+      "without the object: training backgrounds), model/ (graspose train),\n"
       "test_session/ (a new session without the board, exact ground truth), eval/ (eval.md,\n"
       "overlays: 'new session, no board'), same_session/ and eval_same_session/ (the training\n"
       "sessions' held-out views on unseen backgrounds: 'same session, unseen backgrounds').\n"
@@ -239,6 +258,13 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
   command.app
       ->add_option("--overlays", settings->overlays, "Overlay images written per held-out session")
       ->capture_default_str();
+  command.app
+      ->add_option("--workspace-frames", settings->workspace_frames,
+                   "Pictures of each object's workspace without it (another table, lights, "
+                   "clutter), blended behind it in training beside the procedural backgrounds "
+                   "(0: procedural backgrounds only; a config's data.backgrounds_dir wins)")
+      ->capture_default_str()
+      ->check(IntRange(0, 100000));
   AddGlobalFlags(*command.app, options);
   DescribeThreads(*command.app, kTrainingThreadsHelp);
   command.run = [settings, &options] {
@@ -246,6 +272,10 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
     for (const std::string& name : settings->objects) {
       rigid::BuiltinObject(name);  // Throws naming the built-in objects for a typo.
     }
+    GRASPOSE_CHECK_ARG(settings->workspace_frames == 0 || settings->workspace_frames >= 5,
+                       "--workspace-frames " << settings->workspace_frames
+                                             << ": give 0 (none) or at least 5 (every 5th "
+                                                "picture is kept for validation)");
     const int session_frames = settings->frames / settings->sessions;
     GRASPOSE_CHECK_ARG(session_frames >= 2, "--frames " << settings->frames << " gives "
                                                         << session_frames << " frames to each of "
@@ -295,6 +325,19 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
       t = std::chrono::steady_clock::now();
       const rigid::ObjectConfig object = rigid::ReadObjectFile(dir / "session" / "object.json");
       names[object.obj_id] = name;
+      rigid::ApeTrainConfig object_config = train_config;
+      if (settings->workspace_frames > 0 && object_config.data.backgrounds_dir.empty()) {
+        GRASPOSE_LOG(kInfo) << "demo: " << name << ": pictures of the workspace without it";
+        const auto t_workspace = std::chrono::steady_clock::now();
+        RunSession(WorkspaceConfig(settings->workspace_frames, seed + 3000), name,
+                   dir / "workspace", progress);
+        stage_s["sessions"] += SecondsSince(t_workspace);
+        object_config.data.backgrounds_dir = (dir / "workspace" / "frames").string();
+        if (!document.contains("data") ||
+            !document["data"].contains("procedural_background_probability")) {
+          object_config.data.procedural_background_probability = kWorkspaceProceduralShare;
+        }
+      }
       const fs::path model = dir / "model";
       bool trained = false;
       if (fs::exists(model / rigid::kApeSummaryFile)) {
@@ -303,7 +346,7 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
       }
       if (!trained) {
         const rigid::ApeTrainSummary summary =
-            rigid::TrainApe(splits, object, train_config, model, progress);
+            rigid::TrainApe(splits, object, object_config, model, progress);
         GRASPOSE_CHECK_RUNTIME(summary.stop_reason != "interrupted",
                                "interrupted while training " << name << "; rerun to continue");
       }
@@ -357,7 +400,14 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
     md << "# graspose demo: APE pose network on held-out simulated views\n\n"
        << "Each object: " << settings->frames << " training frames in " << settings->sessions
        << " sessions labelled by `capture`, " << steps_text << " training steps (preset "
-       << train_config.preset << "). Two tests:\n\n"
+       << train_config.preset << ")"
+       << (settings->workspace_frames > 0 && train_config.data.backgrounds_dir.empty()
+               ? ", blended onto " + std::to_string(settings->workspace_frames) +
+                     " pictures of its workspace without it (another table, lights and " +
+                     std::to_string(kWorkspaceClutter) +
+                     " other objects; `workspace/`) and onto procedural backgrounds"
+               : std::string(", blended onto procedural backgrounds"))
+       << ". Two tests:\n\n"
        << "- **" << kNewSession << "**: " << settings->test_frames
        << " frames of a new simulated session (other table, lights and camera path, no marker "
           "board, "

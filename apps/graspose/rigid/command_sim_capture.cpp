@@ -23,6 +23,7 @@ struct SimCaptureOptions {
   int height_px = 0;
   int64_t seed = -1;
   bool no_board = false;
+  bool no_object = false;
   int clutter = -1;
 };
 
@@ -52,7 +53,8 @@ Command RegisterSimCaptureCommand(CLI::App& parent, GlobalOptions& options) {
       "distance_cycles, turntable_azimuth_range_deg, target_wander_m, roll_deg,\n"
       "shake_position_mm, shake_rotation_deg, shake_frequency_range_hz, look_away_fraction,\n"
       "look_away_distance_m, light_elevation_range_deg, light_intensity_range,\n"
-      "light_temperature_range_k, ambient_range, shadows, vary_table, board_texture_px_per_m,\n"
+      "light_temperature_range_k, ambient_range, shadows, vary_table, board, clutter_objects,\n"
+      "draw_object, board_texture_px_per_m,\n"
       "board_margin_m, board_specular, noise_stddev, multisamples, frame_format, video_file,\n"
       "write_ground_truth_rgb. No motion blur is simulated.");
   command.app->add_option("--out", settings->out, "Output folder (created)")->capture_default_str();
@@ -77,6 +79,9 @@ Command RegisterSimCaptureCommand(CLI::App& parent, GlobalOptions& options) {
   command.app->add_flag("--no-board", settings->no_board,
                         "No marker board: the object stands on the bare table (a test world in "
                         "which the board is no cue; capture cannot label it)");
+  command.app->add_flag("--no-object", settings->no_object,
+                        "Hide the object: pictures of the workspace alone, as training "
+                        "backgrounds (train --backgrounds)");
   command.app->add_option("--clutter", settings->clutter,
                           "Other objects standing on the table around the object (0-30)");
   command.app->add_option("--mode", settings->mode, "handheld or turntable")
@@ -101,6 +106,7 @@ Command RegisterSimCaptureCommand(CLI::App& parent, GlobalOptions& options) {
     if (!settings->mode.empty()) config.mode = rigid::ParseSimCaptureMode(settings->mode);
     if (!settings->video.empty()) config.video_file = settings->video;
     if (settings->no_board) config.board = false;
+    if (settings->no_object) config.draw_object = false;
     if (settings->clutter >= 0) config.clutter_objects = settings->clutter;
     if (!settings->frame_format.empty()) {
       config.frame_format = rigid::ParseSimFrameFormat(settings->frame_format);

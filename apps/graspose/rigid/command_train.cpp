@@ -69,7 +69,9 @@ Command RegisterTrainCommand(CLI::App& parent, GlobalOptions& options) {
       ->required();
   command.app->add_option("--config", settings->config, "JSON config (ApeTrainConfig fields)")
       ->check(CLI::ExistingFile);
-  command.app->add_option("--preset", settings->preset, "Network sizes: cpu (default) or thesis");
+  command.app->add_option("--preset", settings->preset,
+                          "Network sizes and schedule: cpu (default), long (the cpu networks for 2 "
+                          "hours: 32000 steps) or thesis");
   command.app->add_option("--steps", settings->steps, "Optimizer steps");
   command.app->add_option("--batch-size", settings->batch_size, "Samples per step");
   command.app->add_option("--backgrounds", settings->backgrounds,

@@ -93,6 +93,9 @@ struct TrainingCurveOptions {
   /// Label of the x axis (the entries' `step`): "step", or what the plot puts there instead
   /// ("training frames" for a dataset-size study).
   std::string x_label = "step";
+  /// A key absent from an entry does not break its line (points measured at different steps
+  /// per key, as in a study); false: absence leaves a gap like a non-finite value.
+  bool join_across_absent = false;
 
   /// Throws std::invalid_argument naming the field if a size is out of range.
   void ValidateOrThrow() const;
@@ -100,7 +103,8 @@ struct TrainingCurveOptions {
 
 /// Plots the values `keys` (value names, or "lr" for the learning rate) of `entries` against
 /// step: axes with ticks and labels, one coloured line per key, a legend. Non-finite points
-/// (and non-positive ones on a log scale) leave gaps. Written atomically through
+/// (and non-positive ones on a log scale) leave gaps, as do absent keys unless
+/// options.join_across_absent. Written atomically through
 /// io::WriteImage (the extension picks the format; .png is intended). Throws
 /// std::invalid_argument if `keys` is empty, a key occurs in no entry, or no key has a
 /// drawable point; std::runtime_error if the write fails.

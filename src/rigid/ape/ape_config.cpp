@@ -20,6 +20,10 @@ constexpr core::EnumName<RotationFrame> kRotationFrames[] = {
     {RotationFrame::kViewingRay, "viewing_ray"},
 };
 
+constexpr core::EnumName<PoseAnchor> kPoseAnchors[] = {
+    {PoseAnchor::kOrigin, "origin"},
+    {PoseAnchor::kBoxCentre, "box_centre"},
+};
 constexpr core::EnumName<RotationCrop> kRotationCrops[] = {
     {RotationCrop::kBox, "box"},
     {RotationCrop::kDepth, "depth"},
@@ -37,6 +41,14 @@ const char* RotationFrameName(RotationFrame frame) {
 
 RotationFrame ParseRotationFrame(const std::string& text) {
   return core::ParseEnumName(kRotationFrames, text, "rotation frame");
+}
+
+const char* PoseAnchorName(PoseAnchor anchor) {
+  return core::EnumNameOf(kPoseAnchors, anchor, "PoseAnchor");
+}
+
+PoseAnchor ParsePoseAnchor(const std::string& text) {
+  return core::ParseEnumName(kPoseAnchors, text, "pose anchor");
 }
 
 const char* RotationCropName(RotationCrop crop) {
@@ -61,6 +73,8 @@ void ApeNetworkConfig::ValidateOrThrow() const {
                      kWhere << "crop_size_px (" << crop_size_px << ") must lie in [32, 1024]");
   GRASPOSE_CHECK_ARG(InRange(crop_context, 1.0, 4.0),
                      kWhere << "crop_context (" << crop_context << ") must lie in [1, 4]");
+  GRASPOSE_CHECK_ARG(InRange(box_depth_weight, 0.0, 1.0),
+                     kWhere << "box_depth_weight (" << box_depth_weight << ") must lie in [0, 1]");
   GRASPOSE_CHECK_ARG(InRange(rotation_crop_context, 0.5, 4.0), kWhere << "rotation_crop_context ("
                                                                       << rotation_crop_context
                                                                       << ") must lie in [0.5, 4]");
@@ -115,7 +129,10 @@ ApeNetworkConfig ApeNetworkPreset(const std::string& preset) {
   config.depth.num_outputs = 5;
   config.rotation.input_channels = 3;
   config.rotation.num_outputs = 9;
-  if (preset == "cpu") {
+  // Half of the depth from the box and the rotation: better under both protocols for the
+  // drill and the pliers (docs/BENCHMARKS.md, "Rigid objects IX").
+  config.box_depth_weight = 0.5;
+  if (preset == "cpu" || preset == "long") {
     config.detector_width_px = 128;
     config.detector_height_px = 96;
     config.detector.stacks = 1;
@@ -145,14 +162,14 @@ ApeNetworkConfig ApeNetworkPreset(const std::string& preset) {
     config.rotation.base_width = 64;
   } else {
     GRASPOSE_THROW_ARG("preset " << core::Quote(preset)
-                                 << " is not known; expected \"cpu\" or \"thesis\"");
+                                 << " is not known; expected \"cpu\", \"long\" or \"thesis\"");
   }
   config.ValidateOrThrow();
   return config;
 }
 
 const std::vector<std::string>& ApeNetworkPresetNames() {
-  static const std::vector<std::string> names = {"cpu", "thesis"};
+  static const std::vector<std::string> names = {"cpu", "long", "thesis"};
   return names;
 }
 
@@ -171,6 +188,8 @@ void Serialize(Archive& a, ApeNetworkConfig& c) {
   a.Enum("rotation_frame", c.rotation_frame, kRotationFrames, "rotation frame");
   a.Enum("rotation_crop", c.rotation_crop, kRotationCrops, "rotation crop");
   a.Field("rotation_crop_context", c.rotation_crop_context);
+  a.Enum("anchor", c.anchor, kPoseAnchors, "pose anchor");
+  a.Field("box_depth_weight", c.box_depth_weight);
   a.Field("heatmap_sigma", c.heatmap_sigma);
 }
 GRASPOSE_INSTANTIATE_SERIALIZE(ApeNetworkConfig);
@@ -228,6 +247,9 @@ void ApeDataConfig::ValidateOrThrow() const {
   GRASPOSE_CHECK_ARG(InRange(keep_background_probability, 0.0, 1.0),
                      kWhere << "keep_background_probability (" << keep_background_probability
                             << ") must lie in [0, 1]");
+  GRASPOSE_CHECK_ARG(InRange(procedural_background_probability, 0.0, 1.0),
+                     kWhere << "procedural_background_probability ("
+                            << procedural_background_probability << ") must lie in [0, 1]");
   blend.ValidateOrThrow();
   GRASPOSE_CHECK_ARG(InRange(blend_box_probability, 0.0, 1.0), kWhere << "blend_box_probability ("
                                                                       << blend_box_probability
@@ -257,6 +279,7 @@ template <typename Archive>
 void Serialize(Archive& a, ApeDataConfig& c) {
   a.Field("backgrounds_dir", c.backgrounds_dir);
   a.Field("keep_background_probability", c.keep_background_probability);
+  a.Field("procedural_background_probability", c.procedural_background_probability);
   a.Object("blend", c.blend);
   a.Field("blend_box_probability", c.blend_box_probability);
   a.Field("blend_box_margin", c.blend_box_margin);
@@ -318,13 +341,19 @@ ApeTrainConfig ApeTrainPreset(const std::string& preset) {
     config.batch_size = 16;
     config.eval_every = 1000;
     config.checkpoint_every = 1000;
+  } else if (preset == "long") {
+    // Two hours on 2 cores at the cpu preset's 4.4 steps/s (docs/BENCHMARKS.md, "Rigid objects
+    // IX"); validation every 500 steps, and patience for 10000 steps without a better loss.
+    config.steps = 32000;
+    config.eval_every = 500;
+    config.checkpoint_every = 500;
   }
   config.schedule.kind = learn::ScheduleKind::kCosine;
   config.schedule.base_learning_rate = 1e-3;
   config.schedule.warmup_steps = std::min<int64_t>(100, config.steps / 10);
   config.schedule.total_steps = config.steps;
   config.schedule.min_learning_rate = 1e-5;
-  config.early_stopping.patience = 10;
+  config.early_stopping.patience = preset == "long" ? 20 : 10;
   return config;
 }
 

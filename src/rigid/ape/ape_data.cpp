@@ -35,18 +35,6 @@ geometry::Box2 BoxFromBop(const io::BopBoxPx& box) {
   return result;
 }
 
-geometry::Box2 ProjectedBox(const camera::PinholeCamera& camera, const geometry::Box3& box_O,
-                            const geometry::RigidTransform& X_CO) {
-  const Eigen::Matrix<double, 3, 8> corners_O = box_O.Corners();
-  Eigen::Matrix2Xd pixels(2, 8);
-  for (int i = 0; i < 8; ++i) {
-    const std::optional<Eigen::Vector2d> pixel = camera.Project(X_CO * corners_O.col(i));
-    if (!pixel.has_value()) return {};
-    pixels.col(i) = *pixel;
-  }
-  return geometry::Box2::Bound(pixels).Clip(camera.width_px(), camera.height_px());
-}
-
 // Blends the non-zero region of `mask` (dilated by `dilation_px`) of `image` onto a background
 // drawn from `backgrounds`.
 cv::Mat BlendOnto(const cv::Mat& image, const cv::Mat& mask, const BackgroundSource& backgrounds,
@@ -178,6 +166,7 @@ struct ApeSampler::State {
   ApeDataConfig data;
   BackgroundSource backgrounds = BackgroundSource::Procedural();
   double diameter_m = 0.0;
+  Eigen::Vector3d anchor_O = Eigen::Vector3d::Zero();
   bool training = true;
 
   mutable std::mutex cache_mutex;
@@ -218,7 +207,7 @@ struct ApeSampler::State {
 
 ApeSampler::ApeSampler(std::vector<ApeImageRecord> records, const ApeNetworkConfig& network,
                        const ApeDataConfig& data, BackgroundSource backgrounds, double diameter_m,
-                       bool training)
+                       bool training, const Eigen::Vector3d& anchor_O)
     : state_(std::make_unique<State>()) {
   network.ValidateOrThrow();
   data.ValidateOrThrow();
@@ -230,6 +219,8 @@ ApeSampler::ApeSampler(std::vector<ApeImageRecord> records, const ApeNetworkConf
   state_->data = data;
   state_->backgrounds = std::move(backgrounds);
   state_->diameter_m = diameter_m;
+  GRASPOSE_CHECK_ARG(anchor_O.allFinite(), "ApeSampler: anchor_O must be finite");
+  state_->anchor_O = anchor_O;
   state_->training = training;
 }
 
@@ -250,6 +241,17 @@ int64_t ApeSampler::size() const { return static_cast<int64_t>(state_->records.s
 
 const std::vector<ApeImageRecord>& ApeSampler::records() const { return state_->records; }
 
+Eigen::Vector3d ApeSampler::AnchorInCamera(int64_t index) const {
+  GRASPOSE_CHECK_ARG(index >= 0 && index < size(), "ApeSampler::AnchorInCamera: index "
+                                                       << index << " outside [0, " << size()
+                                                       << ")");
+  return state_->records[static_cast<size_t>(index)].X_CO * state_->anchor_O;
+}
+
+Eigen::Vector3d PoseAnchorInObject(PoseAnchor anchor, const geometry::Box3& box_O) {
+  return anchor == PoseAnchor::kBoxCentre ? box_O.Centre() : Eigen::Vector3d::Zero();
+}
+
 namespace {
 
 // One training or validation crop with its targets.
@@ -269,6 +271,7 @@ struct CutSettings {
   const ApeDataConfig& data;
   const BackgroundSource& backgrounds;
   bool training;
+  const Eigen::Vector3d& anchor_O;
 };
 
 // The crop `base`, in training shifted by up to `shift` x its side and scaled by up to
@@ -300,7 +303,7 @@ CutCrop Cut(const CutSettings& s, const ApeImageRecord& record, const camera::Pi
                      data.blend.mask_dilation_px * size / window.side_px, rng);
   }
   if (s.training) crop = ApplyPhotometricJitter(crop, SamplePhotometricJitter(data.blend, rng));
-  const std::optional<Eigen::Vector2d> origin_px = camera.Project(record.X_CO.translation());
+  const std::optional<Eigen::Vector2d> origin_px = camera.Project(record.X_CO * s.anchor_O);
   Eigen::Vector2d origin_in_crop = window.ImageToCrop(*origin_px, size);
   Eigen::Matrix3d rotation_target =
       RotationTarget(net.rotation_frame, record.X_CO.rotation(), camera, window.centre_px);
@@ -386,9 +389,10 @@ ApeSample ApeSampler::Make(int64_t index, core::Rng& rng) const {
                                             record.box.x_max + right, record.box.y_max + bottom});
     }
   }
-  const std::optional<Eigen::Vector2d> origin_px = camera.Project(record.X_CO.translation());
+  const Eigen::Vector3d anchor_C = record.X_CO * s.anchor_O;
+  const std::optional<Eigen::Vector2d> origin_px = camera.Project(anchor_C);
   GRASPOSE_CHECK_ARG(origin_px.has_value(), core::Quote(record.rgb_path.string())
-                                                << ": the object origin is behind the camera");
+                                                << ": the object's anchor is behind the camera");
   ApeSample sample;
 
   // Detector input: the whole image, zoomed about a random point while training.
@@ -433,7 +437,7 @@ ApeSample ApeSampler::Make(int64_t index, core::Rng& rng) const {
   // learn to read the box, which refines the detector's), and the rotation network's, which
   // is the same crop unless it is cut at the object's depth or its jitter differs. Validation
   // cuts its crops around the true box.
-  const CutSettings settings{net, data, s.backgrounds, s.training};
+  const CutSettings settings{net, data, s.backgrounds, s.training, s.anchor_O};
   const CropWindow box_window = CropAroundBox(record.box, net.crop_context);
   const CutCrop pose = Cut(settings, record, camera, image, mask, blend_region, box_window,
                            data.crop_shift, data.crop_scale, rng);
@@ -443,8 +447,8 @@ ApeSample ApeSampler::Make(int64_t index, core::Rng& rng) const {
       depth_crop || (s.training && (data.rotation_crop_shift != data.crop_shift ||
                                     data.rotation_crop_scale != data.crop_scale));
   const CropWindow rotation_base =
-      depth_crop ? CropAtDepth(record.box.Centre(), record.X_CO.translation().z(),
-                               record.intrinsics, s.diameter_m, net.rotation_crop_context)
+      depth_crop ? CropAtDepth(record.box.Centre(), anchor_C.z(), record.intrinsics, s.diameter_m,
+                               net.rotation_crop_context)
                  : box_window;
   const CutCrop rotation =
       own_rotation_crop ? Cut(settings, record, camera, image, mask, blend_region, rotation_base,
@@ -455,7 +459,7 @@ ApeSample ApeSampler::Make(int64_t index, core::Rng& rng) const {
   sample.origin_in_crop_px = pose.origin_in_crop_px;
   sample.box_in_crop = pose.box_in_crop;
   sample.normalised_depth =
-      NormalisedDepth(record.X_CO.translation().z(), pose.window, record.intrinsics, s.diameter_m);
+      NormalisedDepth(anchor_C.z(), pose.window, record.intrinsics, s.diameter_m);
   sample.rotation_window = rotation.window;
   // Masked as the estimator masks it: outside the crop's inscribed disc, or outside the box
   // the crop was cut around.

@@ -33,6 +33,9 @@ namespace fs = std::filesystem;
 
 using core::SecondsSince;
 
+// The depth read from the box is searched within this factor of the depth network's.
+constexpr double kBoxDepthRange = 4.0;
+
 }  // namespace
 
 struct ApeEstimator::State {
@@ -58,6 +61,10 @@ ApeEstimator::ApeEstimator(const fs::path& model_dir, const std::string& device)
   nlohmann::json network = fields.RequiredValue("network");
   // Model folders from before the field cut the rotation crop around the box.
   if (network.is_object() && !network.contains("rotation_crop")) network["rotation_crop"] = "box";
+  // ... and located the object's origin.
+  if (network.is_object() && !network.contains("anchor")) network["anchor"] = "origin";
+  if (network.is_object() && !network.contains("box_depth_weight"))
+    network["box_depth_weight"] = 0.0;
   state_->network_config =
       ApeNetworkConfigFromJson(network, source + ": config.network", ApeNetworkPreset("cpu"));
   state_->object = ObjectConfigFromJson(fields.RequiredValue("object"), source + ": config.object");
@@ -146,6 +153,7 @@ ApeEstimate ApeEstimator::EstimateFromBox(const cv::Mat& image_bgr,
   // is reported (and fails every metric) instead of throwing.
   estimate.tz_m = std::max(
       1e-3, DepthFromNormalised(normalised, window, camera.intrinsics(), state_->diameter_m));
+  estimate.network_tz_m = estimate.tz_m;
 
   CropWindow rotation_window = window;
   cv::Mat rotation_crop = crop;
@@ -174,9 +182,27 @@ ApeEstimate ApeEstimator::EstimateFromBox(const cv::Mat& image_bgr,
   }
   const Eigen::Matrix3d R_CO =
       RotationFromTarget(config.rotation_frame, R_target, camera, rotation_window.centre_px);
-  const Eigen::Vector3d t_CO = camera.PositionFromCentreAndDepth(estimate.centre_px, estimate.tz_m);
+  // The anchor's position, then the origin's: t_O = t_anchor - R_CO anchor_O.
+  const Eigen::Matrix3d R_projected =
+      geometry::RigidTransform::FromProjectedRotation(R_CO, Eigen::Vector3d::Zero()).rotation();
+  const geometry::Box3 box_O = state_->object.Box();
+  const Eigen::Vector3d anchor_O = PoseAnchorInObject(config.anchor, box_O);
+  if (config.box_depth_weight > 0.0) {
+    // The depth at which the object's box, so turned, fills the refined box; blended with the
+    // depth network's in log depth (a geometric mean).
+    const std::optional<double> from_box =
+        DepthFromBox(camera, R_projected, box_O, anchor_O, estimate.centre_px, box,
+                     estimate.tz_m / kBoxDepthRange, estimate.tz_m * kBoxDepthRange);
+    if (from_box.has_value()) {
+      estimate.box_tz_m = *from_box;
+      estimate.tz_m = std::exp((1.0 - config.box_depth_weight) * std::log(estimate.tz_m) +
+                               config.box_depth_weight * std::log(*from_box));
+    }
+  }
+  const Eigen::Vector3d t_anchor =
+      camera.PositionFromCentreAndDepth(estimate.centre_px, estimate.tz_m);
   estimate.pose.obj_id = state_->object.obj_id;
-  estimate.pose.X_CO = geometry::RigidTransform::FromProjectedRotation(R_CO, t_CO);
+  estimate.pose.X_CO = geometry::RigidTransform(R_projected, t_anchor - R_projected * anchor_O);
   estimate.pose.box = box;
   estimate.pose.score = detection.score;
   estimate.pose_time_s = SecondsSince(start);

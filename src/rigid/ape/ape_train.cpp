@@ -49,7 +49,8 @@ using core::Fixed;
 // The fields that may change between a run and its resumption.
 // Background sources for training and validation: a folder's images are split 4:1, the
 // procedural generators serve both (validation draws come from another stream).
-std::pair<BackgroundSource, BackgroundSource> SplitBackgrounds(const std::string& folder) {
+std::pair<BackgroundSource, BackgroundSource> SplitBackgrounds(const ApeDataConfig& data) {
+  const std::string& folder = data.backgrounds_dir;
   if (folder.empty()) return {BackgroundSource::Procedural(), BackgroundSource::Procedural()};
   const BackgroundSource all = BackgroundSource::FromFolder(folder);
   std::vector<fs::path> train, val;
@@ -61,7 +62,9 @@ std::pair<BackgroundSource, BackgroundSource> SplitBackgrounds(const std::string
                                           << all.image_files().size()
                                           << " images; training needs at least 5 (every "
                                              "5th is kept for validation)");
-  return {BackgroundSource::FromFiles(folder, train), BackgroundSource::FromFiles(folder, val)};
+  const double share = data.procedural_background_probability;
+  return {BackgroundSource::FromFiles(folder, train).WithProceduralShare(share),
+          BackgroundSource::FromFiles(folder, val).WithProceduralShare(share)};
 }
 
 learn::CheckpointManifest MakeManifest(const ApeTrainConfig& config, const ObjectConfig& object,
@@ -161,8 +164,8 @@ ApeValidation Validate(ApeNetworkImpl& network, const ValidationSet& set, const 
         result.box_iou += read(refined).IoU(read(true_boxes));
       }
 
-      const ApeImageRecord& record =
-          sampler.records()[static_cast<size_t>(set.indices[b][static_cast<size_t>(i)])];
+      const int64_t index = set.indices[b][static_cast<size_t>(i)];
+      const ApeImageRecord& record = sampler.records()[static_cast<size_t>(index)];
       const CropWindow& window = set.windows[b][static_cast<size_t>(i)];
       const camera::PinholeCamera camera(record.intrinsics);
       const Eigen::Vector2d in_crop = HeatmapToInputPixels(Eigen::Vector2d(
@@ -171,7 +174,9 @@ ApeValidation Validate(ApeNetworkImpl& network, const ValidationSet& set, const 
                                                            record.intrinsics, diameter_m));
       const Eigen::Vector3d t =
           camera.PositionFromCentreAndDepth(window.CropToImage(in_crop, net.crop_size_px), tz);
-      const double position_error = (t - record.X_CO.translation()).norm();
+      // The anchor's position (the origin's needs the estimated rotation, which the SVD
+      // layer's angles below do not give back).
+      const double position_error = (t - sampler.AnchorInCamera(index)).norm();
       const double angle_deg = angles[i].item<double>() * 180.0 / kPi;
       result.position_error_cm += 100.0 * position_error;
       result.rotation_error_deg += angle_deg;
@@ -411,7 +416,7 @@ ApeTrainSummary TrainApe(const std::vector<fs::path>& train_splits, const Object
     group->CheckSame("training config", config_hash.Hex());
     group->CheckSame("data fingerprint", fingerprint);
   }
-  const auto [train_backgrounds, val_backgrounds] = SplitBackgrounds(config.data.backgrounds_dir);
+  const auto [train_backgrounds, val_backgrounds] = SplitBackgrounds(config.data);
 
   // Output folder, torch, network, optimizer.
   const bool resume = PrepareOutput(out_dir, config);
@@ -462,10 +467,11 @@ ApeTrainSummary TrainApe(const std::vector<fs::path>& train_splits, const Object
                         << loop.step() << " of " << config.steps;
   }
 
+  const Eigen::Vector3d anchor_O = PoseAnchorInObject(config.network.anchor, object.Box());
   ApeSampler train_sampler(train_records, config.network, config.data, train_backgrounds,
-                           diameter_m, true);
+                           diameter_m, true, anchor_O);
   ApeSampler val_sampler(val_records, config.network, config.data, val_backgrounds, diameter_m,
-                         false);
+                         false, anchor_O);
   train_sampler.Preload(progress);
   val_sampler.Preload(progress);
   const ValidationSet validation = MakeValidationSet(val_sampler, config.network, config.batch_size,

@@ -3,7 +3,9 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 
 #include "graspose/core/error.h"
 
@@ -214,6 +216,78 @@ geometry::Box2 DecodeCropBox(const Eigen::Vector4d& encoded, int crop_size) {
   const double w = std::max(encoded[2], 1.0 / 64.0) * side;
   const double h = std::max(encoded[3], 1.0 / 64.0) * side;
   return geometry::Box2{cx - 0.5 * w, cy - 0.5 * h, cx + 0.5 * w, cy + 0.5 * h};
+}
+
+geometry::Box2 ProjectedBox(const camera::PinholeCamera& camera, const geometry::Box3& box_O,
+                            const geometry::RigidTransform& X_CO) {
+  const Eigen::Matrix<double, 3, 8> corners_O = box_O.Corners();
+  Eigen::Matrix2Xd pixels(2, 8);
+  for (int i = 0; i < 8; ++i) {
+    const std::optional<Eigen::Vector2d> pixel = camera.Project(X_CO * corners_O.col(i));
+    if (!pixel.has_value()) return {};
+    pixels.col(i) = *pixel;
+  }
+  return geometry::Box2::Bound(pixels).Clip(camera.width_px(), camera.height_px());
+}
+
+std::optional<double> DepthFromBox(const camera::PinholeCamera& camera, const Eigen::Matrix3d& R_CO,
+                                   const geometry::Box3& box_O, const Eigen::Vector3d& anchor_O,
+                                   const Eigen::Vector2d& anchor_px, const geometry::Box2& box,
+                                   double tz_min, double tz_max) {
+  GRASPOSE_CHECK_ARG(tz_min > 0.0 && tz_max > tz_min && std::isfinite(tz_max),
+                     "DepthFromBox: the range [" << tz_min << ", " << tz_max
+                                                 << "] must be positive and increasing");
+  if (box.IsEmpty() || box.Width() <= 0.0 || box.Height() <= 0.0) return std::nullopt;
+  const Eigen::Vector3d ray = camera.Unproject(anchor_px);  // z = 1
+  const Eigen::Vector3d turned_anchor = R_CO * anchor_O;
+  // The mismatch at depth exp(s); infinite where a corner is behind the camera.
+  const auto mismatch = [&](double s) {
+    const double tz = std::exp(s);
+    const geometry::RigidTransform X_CO(R_CO, tz * ray - turned_anchor, 1e-6);
+    const geometry::Box2 seen = ProjectedBox(camera, box_O, X_CO);
+    if (seen.IsEmpty() || seen.Width() <= 0.0 || seen.Height() <= 0.0) {
+      return std::numeric_limits<double>::infinity();
+    }
+    const double dw = std::log(seen.Width() / box.Width());
+    const double dh = std::log(seen.Height() / box.Height());
+    return dw * dw + dh * dh;
+  };
+  // A scan over log depth (clipping at the image border makes the mismatch flat or bumpy
+  // there), then golden-section search around the best sample.
+  constexpr int kSamples = 48;
+  const double lo = std::log(tz_min), hi = std::log(tz_max);
+  const double step = (hi - lo) / (kSamples - 1);
+  int best = -1;
+  double best_value = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < kSamples; ++i) {
+    const double value = mismatch(lo + step * i);
+    if (value < best_value) {
+      best_value = value;
+      best = i;
+    }
+  }
+  if (best < 0) return std::nullopt;
+  double a = lo + step * std::max(0, best - 1), b = lo + step * std::min(kSamples - 1, best + 1);
+  const double ratio = 0.5 * (std::sqrt(5.0) - 1.0);
+  double c = b - ratio * (b - a), d = a + ratio * (b - a);
+  double fc = mismatch(c), fd = mismatch(d);
+  for (int iteration = 0; iteration < 40; ++iteration) {
+    if (fc < fd) {
+      b = d;
+      d = c;
+      fd = fc;
+      c = b - ratio * (b - a);
+      fc = mismatch(c);
+    } else {
+      a = c;
+      c = d;
+      fc = fd;
+      d = a + ratio * (b - a);
+      fd = mismatch(d);
+    }
+  }
+  const double s = 0.5 * (a + b);
+  return std::isfinite(mismatch(s)) ? std::optional<double>(std::exp(s)) : std::nullopt;
 }
 
 }  // namespace graspose::rigid

@@ -10,6 +10,7 @@
 
 #include "graspose/core/enum_names.h"
 #include "graspose/core/error.h"
+#include "graspose/core/format.h"
 #include "graspose/core/math.h"
 #include "graspose/io/frame_source.h"
 #include "graspose/io/image_io.h"
@@ -529,7 +530,7 @@ BackgroundSource BackgroundSource::FromFolderOrProcedural(const fs::path& folder
 
 cv::Mat BackgroundSource::Next(cv::Size size, core::Rng& rng) const {
   CheckSize(size, "BackgroundSource::Next");
-  if (is_procedural()) {
+  if (is_procedural() || (procedural_share_ > 0.0 && rng.Bernoulli(procedural_share_))) {
     const auto& kinds = AllProceduralBackgroundKinds();
     const auto index = rng.UniformInt(0, static_cast<int64_t>(kinds.size()) - 1);
     return RenderProceduralBackground(kinds[static_cast<size_t>(index)], size, rng);
@@ -566,13 +567,24 @@ cv::Mat BackgroundSource::Next(cv::Size size, core::Rng& rng) const {
   return out;
 }
 
+BackgroundSource BackgroundSource::WithProceduralShare(double share) const {
+  GRASPOSE_CHECK_ARG(share >= 0.0 && share <= 1.0,
+                     "BackgroundSource: procedural share (" << share << ") must lie in [0, 1]");
+  BackgroundSource source = *this;
+  source.procedural_share_ = share;
+  return source;
+}
+
 std::string BackgroundSource::Describe() const {
-  if (is_procedural()) {
-    return "procedural backgrounds (" + std::to_string(AllProceduralBackgroundKinds().size()) +
-           " kinds)";
+  const std::string procedural = "procedural backgrounds (" +
+                                 std::to_string(AllProceduralBackgroundKinds().size()) + " kinds)";
+  if (is_procedural()) return procedural;
+  std::string text = "background folder " + core::Quote(folder_.string()) + " (" +
+                     std::to_string(image_files_.size()) + " images)";
+  if (procedural_share_ > 0.0) {
+    text += " and " + core::Percent(procedural_share_) + "% " + procedural;
   }
-  return "background folder " + core::Quote(folder_.string()) + " (" +
-         std::to_string(image_files_.size()) + " images)";
+  return text;
 }
 
 }  // namespace graspose::rigid

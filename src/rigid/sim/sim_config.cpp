@@ -165,6 +165,7 @@ void Serialize(Archive& a, SimCaptureConfig& c) {
   a.Field("vary_table", c.vary_table);
   a.Field("board", c.board);
   a.Field("clutter_objects", c.clutter_objects);
+  a.Field("draw_object", c.draw_object);
   a.Field("board_texture_px_per_m", c.board_texture_px_per_m);
   a.Field("board_margin_m", c.board_margin_m);
   a.Field("board_specular", c.board_specular);

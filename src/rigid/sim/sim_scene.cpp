@@ -666,6 +666,7 @@ SimFrame SimCaptureScene::Render(const SimFramePose& pose) {
   full.depth = false;
   full.segmentation = true;
   full.geom_groups = {true, true, true, true, false, false};
+  full.geom_groups[kObjectGeomGroup] = s.config.draw_object;
   const sim::RenderResult image = s.renderer->Render(*s.world, view, full);
 
   SimFrame frame;

@@ -363,7 +363,7 @@ TEST(CliDemo, RunsEveryStageAndResumes) {
   testing::TempDir dir;
   const std::string args = "demo --out " + (dir / "demo").string() +
                            " --objects drill --frames 24 --sessions 2 --test-frames 6 --steps 4 "
-                           "--quiet";
+                           "--workspace-frames 5 --quiet";
   const RunResult run = RunCli(args);
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_THAT(run.out, HasSubstr("| drill | 6 |"));
@@ -376,10 +376,16 @@ TEST(CliDemo, RunsEveryStageAndResumes) {
         "drill/labels/capture_summary.json", "drill/labels_2/capture_summary.json",
         "drill/session_2/session.json", "drill/eval/eval.md", "drill/eval/results_ape.csv",
         "drill/test_session/ground_truth/000000/scene_gt.json",
-        "drill/same_session/ground_truth/000001/scene_gt.json",
-        "drill/eval_same_session/eval.md"}) {
+        "drill/same_session/ground_truth/000001/scene_gt.json", "drill/eval_same_session/eval.md",
+        "drill/workspace/frames/000004.jpg"}) {
     EXPECT_TRUE(std::filesystem::exists(dir / "demo" / file)) << file;
   }
+  // Training blended the object onto the workspace pictures and the procedural backgrounds.
+  const nlohmann::json trained =
+      io::ReadJsonFile(dir / "demo" / "drill" / "model" / "train_config.json");
+  EXPECT_EQ(trained.at("data").at("backgrounds_dir"),
+            (dir / "demo" / "drill" / "workspace" / "frames").string());
+  EXPECT_EQ(trained.at("data").at("procedural_background_probability"), 0.5);
   const std::string model_before =
       io::ReadFileToString(dir / "demo" / "drill" / "model" / "train_summary.json");
   const RunResult again = RunCli(args + " --json");
@@ -400,6 +406,12 @@ TEST(CliDemo, RunsEveryStageAndResumes) {
   const RunResult other_steps = RunCli(nine_steps);
   ASSERT_EQ(other_steps.exit_code, 0) << other_steps.err;
   EXPECT_THAT(other_steps.out, HasSubstr(", 4 training steps"));
+  // Too few workspace pictures to keep every 5th for validation: named before any work.
+  const RunResult few_pictures =
+      RunCli("demo --out " + (dir / "pictures").string() + " --workspace-frames 3 --quiet");
+  EXPECT_NE(few_pictures.exit_code, 0);
+  EXPECT_THAT(few_pictures.err, HasSubstr("--workspace-frames 3"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "pictures" / "drill"));
   // A typo in an object name is a one-line user error.
   const RunResult typo = RunCli("demo --out " + (dir / "typo").string() + " --objects dril");
   EXPECT_EQ(typo.exit_code, 1);

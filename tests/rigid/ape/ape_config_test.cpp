@@ -50,6 +50,7 @@ ApeNetworkConfig UnusualNetwork() {
   config.rotation_crop = RotationCrop::kDepth;
   config.rotation_crop_context = 1.35;
   config.heatmap_sigma = 1.75;
+  config.anchor = PoseAnchor::kBoxCentre;
   config.ValidateOrThrow();
   return config;
 }
@@ -60,6 +61,7 @@ ApeTrainConfig UnusualTrainConfig() {
   config.loss = {0.5, 2.0, 3.25, 0.125};
   config.data.backgrounds_dir = "/data/backgrounds";
   config.data.keep_background_probability = 0.35;
+  config.data.procedural_background_probability = 0.4;
   config.data.blend.mask_dilation_px = 3;
   config.data.blend.blend_mode = BlendModeChoice::kMixed;
   config.data.crop_shift = 0.05;
@@ -131,7 +133,7 @@ TEST(ApeNetworkPreset, ThesisHasTheDocumentedSizes) {
 }
 
 TEST(ApeNetworkPreset, NamesListsEveryPresetAndOthersAreRejected) {
-  EXPECT_THAT(ApeNetworkPresetNames(), ElementsAre("cpu", "thesis"));
+  EXPECT_THAT(ApeNetworkPresetNames(), ElementsAre("cpu", "long", "thesis"));
   for (const std::string& name : ApeNetworkPresetNames()) {
     EXPECT_NO_THROW(ApeNetworkPreset(name)) << name;
     const ApeTrainConfig train = ApeTrainPreset(name);
@@ -141,7 +143,14 @@ TEST(ApeNetworkPreset, NamesListsEveryPresetAndOthersAreRejected) {
     EXPECT_EQ(train.schedule.total_steps, train.steps) << name;
   }
   EXPECT_THAT(MessageOf<std::invalid_argument>([] { ApeNetworkPreset("tiny"); }),
-              AllOf(HasSubstr("\"tiny\""), HasSubstr("\"cpu\""), HasSubstr("\"thesis\"")));
+              AllOf(HasSubstr("\"tiny\""), HasSubstr("\"cpu\""), HasSubstr("\"long\""),
+                    HasSubstr("\"thesis\"")));
+  // "long": the cpu networks for two hours.
+  const ApeTrainConfig long_run = ApeTrainPreset("long");
+  EXPECT_EQ(long_run.steps, 32000);
+  EXPECT_EQ(long_run.eval_every, 500);
+  EXPECT_EQ(long_run.early_stopping.patience, 20);
+  EXPECT_GT(long_run.steps, 10 * ApeTrainPreset("cpu").steps);
 }
 
 TEST(RotationFrame, NamesRoundTripAndUnknownTextIsRejected) {
@@ -156,6 +165,10 @@ TEST(RotationFrame, NamesRoundTripAndUnknownTextIsRejected) {
   EXPECT_EQ(ParseRotationCrop(RotationCropName(RotationCrop::kDepth)), RotationCrop::kDepth);
   EXPECT_THAT(MessageOf<std::invalid_argument>([] { ParseRotationCrop("disc"); }),
               AllOf(HasSubstr("\"disc\""), HasSubstr("\"box\""), HasSubstr("\"depth\"")));
+  EXPECT_EQ(ParsePoseAnchor(PoseAnchorName(PoseAnchor::kOrigin)), PoseAnchor::kOrigin);
+  EXPECT_EQ(ParsePoseAnchor("box_centre"), PoseAnchor::kBoxCentre);
+  EXPECT_THAT(MessageOf<std::invalid_argument>([] { ParsePoseAnchor("centre"); }),
+              AllOf(HasSubstr("\"centre\""), HasSubstr("\"origin\""), HasSubstr("\"box_centre\"")));
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -428,6 +428,44 @@ TEST(ApeSampler, ValidationTargetsMatchTheGeometry) {
   ExpectSameSample(sampler.Make(0, again), sample);
 }
 
+TEST(ApeSampler, TheBoxCentreAnchorMovesThePositionAndDepthTargets) {
+  const SamplerFixture fixture(
+      ObjectPose(Eigen::Vector3d(0.3, -0.6, 0.9), Eigen::Vector3d(0.05, -0.03, 0.45)));
+  ApeNetworkConfig network = SamplerNetwork();
+  network.anchor = PoseAnchor::kBoxCentre;
+  // A box standing on its origin, as the built-in objects' do (the test box is centred).
+  geometry::Box3 box = ObjectBox();
+  const Eigen::Vector3d lift(0.0, 0.0, -box.min_O.z());
+  box.min_O += lift;
+  box.max_O += lift;
+  const Eigen::Vector3d anchor_O = PoseAnchorInObject(network.anchor, box);
+  EXPECT_EQ(anchor_O, box.Centre());
+  EXPECT_EQ(PoseAnchorInObject(PoseAnchor::kOrigin, box), Eigen::Vector3d::Zero());
+  ASSERT_GT(anchor_O.norm(), 0.01);
+  const ApeSampler origin({fixture.record}, network, ApeDataConfig{},
+                          BackgroundSource::Procedural(), fixture.diameter_m, false);
+  const ApeSampler centre({fixture.record}, network, ApeDataConfig{},
+                          BackgroundSource::Procedural(), fixture.diameter_m, false, anchor_O);
+  core::Rng rng_a(7), rng_b(7);
+  const ApeSample a = origin.Make(0, rng_a);
+  const ApeSample b = centre.Make(0, rng_b);
+  const Eigen::Vector3d anchor_C = fixture.record.X_CO * anchor_O;
+  EXPECT_EQ(centre.AnchorInCamera(0), anchor_C);
+  const camera::PinholeCamera camera(fixture.record.intrinsics);
+  EXPECT_LT((b.origin_in_crop_px - b.window.ImageToCrop(*camera.Project(anchor_C), 64)).norm(),
+            kPixelMapTolerance_px);
+  EXPECT_GT((b.origin_in_crop_px - a.origin_in_crop_px).norm(), 1.0);
+  EXPECT_NEAR(
+      b.normalised_depth,
+      NormalisedDepth(anchor_C.z(), b.window, fixture.record.intrinsics, fixture.diameter_m),
+      1e-12);
+  // The crops and the rotation target do not depend on the anchor.
+  EXPECT_TRUE(SameWindow(a.window, b.window));
+  EXPECT_EQ(cv::norm(a.crop, b.crop, cv::NORM_INF), 0.0);
+  EXPECT_EQ(a.rotation_target, b.rotation_target);
+  EXPECT_THROW(centre.AnchorInCamera(1), std::invalid_argument);
+}
+
 TEST(ApeSampler, RotationCropIsBlackOutsideTheBox) {
   const SamplerFixture fixture(
       ObjectPose(Eigen::Vector3d(0.3, -0.6, 0.9), Eigen::Vector3d(-0.04, 0.02, 0.5)));

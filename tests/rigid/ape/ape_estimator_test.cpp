@@ -129,15 +129,15 @@ TEST_F(ApeTrainTest, TheDepthNetworksBoxRecutsTheCropAndIsReported) {
   // The refined box is not the detection, and the depth is read off the second crop.
   EXPECT_GT(std::abs(twice.Width() - detected.Width()), 5.0);
   const double D = SyntheticApeObject().BoxDiameter();
-  EXPECT_NEAR(estimate.tz_m, DepthFromNormalised(normalised, second, K, D), 1e-6);
-  EXPECT_GT(std::abs(estimate.tz_m - DepthFromNormalised(normalised, first, K, D)), 1e-3);
+  EXPECT_NEAR(estimate.network_tz_m, DepthFromNormalised(normalised, second, K, D), 1e-6);
+  EXPECT_GT(std::abs(estimate.network_tz_m - DepthFromNormalised(normalised, first, K, D)), 1e-3);
   EXPECT_EQ(estimate.pose.score, 0.8);
   // A true box is taken as it is.
   const ApeEstimate exact =
       estimator.EstimateFromBox(image, camera::PinholeCamera(K), {detected, 0.8}, false);
   EXPECT_EQ(exact.pose.box.x_min, detected.x_min);
   EXPECT_EQ(exact.pose.box.y_max, detected.y_max);
-  EXPECT_NEAR(exact.tz_m, DepthFromNormalised(normalised, first, K, D), 1e-6);
+  EXPECT_NEAR(exact.network_tz_m, DepthFromNormalised(normalised, first, K, D), 1e-6);
 }
 
 // RotationCrop::kDepth: the rotation network sees the crop around the box's centre spanning
@@ -167,7 +167,7 @@ TEST_F(ApeTrainTest, ADepthRotationCropIsCutAtTheEstimatedDepth) {
   const double D = SyntheticApeObject().BoxDiameter();
   const CropWindow window = RoundToPixels(CropAroundBox(detected, config.network.crop_context));
   const double tz = DepthFromNormalised(normalised, window, K, D);
-  EXPECT_NEAR(estimate.tz_m, tz, 1e-9);
+  EXPECT_NEAR(estimate.network_tz_m, tz, 1e-9);
   const CropWindow rotation_window = RoundToPixels(CropAtDepth(detected.Centre(), tz, K, D, 1.4));
   EXPECT_NE(rotation_window.side_px, window.side_px);
   const cv::Mat crop = MaskOutsideDisc(CropImage(image, rotation_window, size), 0.5 * size);
@@ -193,6 +193,44 @@ TEST_F(ApeTrainTest, ADepthRotationCropIsCutAtTheEstimatedDepth) {
   io::WriteJsonFile(out / "constant" / "manifest.json", manifest);
   EXPECT_EQ(ApeEstimator(out / "constant", "cpu").network_config().rotation_crop,
             RotationCrop::kBox);
+}
+
+TEST_F(ApeTrainTest, TheBoxCentreAnchorPlacesTheOriginFromTheRotation) {
+  TempDir out;
+  ApeTrainConfig config = TinyApeTrainConfig(2);
+  config.network.anchor = PoseAnchor::kBoxCentre;
+  TrainApe({Split()}, SyntheticApeObject(), config, out / "m", testing::QuietProgress());
+  ApeEstimator estimator(out / "m", "cpu");
+  ASSERT_EQ(estimator.network_config().anchor, PoseAnchor::kBoxCentre);
+  const io::BopScene scene = io::ReadBopScene(Split() / "000000");
+  const cv::Mat image = io::ReadColorImage(*scene.FindColorImage(3));
+  const camera::PinholeCamera camera(SyntheticApeCamera());
+  const ApeEstimate estimate =
+      estimator.EstimateFromBox(image, camera, {{40.0, 30.0, 90.0, 70.0}, 0.8}, false);
+  // The networks located the box centre: it projects to their image position at their depth,
+  // and the origin lies R_CO c_O away from it.
+  const Eigen::Vector3d c_O = SyntheticApeObject().Box().Centre();
+  ASSERT_GT(c_O.norm(), 0.01);
+  const Eigen::Vector3d centre_C = estimate.pose.X_CO * c_O;
+  EXPECT_NEAR(centre_C.z(), estimate.tz_m, 1e-9);
+  EXPECT_LT((*camera.Project(centre_C) - estimate.centre_px).norm(), 1e-6);
+  EXPECT_GT((*camera.Project(estimate.pose.X_CO.translation()) - estimate.centre_px).norm(), 0.5);
+  // The depth: half the depth network's and half the box's (the presets' box_depth_weight),
+  // the box's being the depth at which the object's box, so turned, fills the refined box.
+  ASSERT_EQ(estimator.network_config().box_depth_weight, 0.5);
+  ASSERT_GT(estimate.box_tz_m, 0.0);
+  EXPECT_NEAR(estimate.tz_m, std::sqrt(estimate.network_tz_m * estimate.box_tz_m), 1e-9);
+  const std::optional<double> from_box = DepthFromBox(
+      camera, estimate.pose.X_CO.rotation(), SyntheticApeObject().Box(), c_O, estimate.centre_px,
+      estimate.pose.box, estimate.network_tz_m / 4.0, estimate.network_tz_m * 4.0);
+  ASSERT_TRUE(from_box.has_value());
+  EXPECT_NEAR(*from_box, estimate.box_tz_m, 1e-6);
+
+  // A model folder from before the field located the origin.
+  nlohmann::json manifest = io::ReadJsonFile(out / "m" / kApeModelDir / "manifest.json");
+  manifest["config"]["network"].erase("anchor");
+  io::WriteJsonFile(out / "m" / kApeModelDir / "manifest.json", manifest);
+  EXPECT_EQ(ApeEstimator(out / "m", "cpu").network_config().anchor, PoseAnchor::kOrigin);
 }
 
 TEST_F(ApeTrainTest, PosesDoNotDependOnTheCameraMatrix) {

@@ -279,6 +279,45 @@ TEST(NormalisedDepth, DepthFromNormalisedIsItsInverse) {
   }
 }
 
+TEST(DepthFromBox, RecoversTheDepthAtWhichTheTurnedBoxFillsTheBox) {
+  const camera::PinholeCamera camera(TestIntrinsics());
+  const geometry::Box3 box_O = ObjectBox();
+  for (const Eigen::Vector3d& anchor_O :
+       {Eigen::Vector3d::Zero().eval(), Eigen::Vector3d(0.01, -0.02, 0.03)}) {
+    for (const double tz : {0.3, 0.6}) {
+      const geometry::RigidTransform X_CO =
+          ObjectPose(Eigen::Vector3d(0.4, -0.7, 0.2), Eigen::Vector3d(0.03, -0.02, tz));
+      const Eigen::Vector3d anchor_C = X_CO * anchor_O;
+      const geometry::Box2 seen = ProjectedBox(camera, box_O, X_CO);
+      const geometry::Box2 expected = ExpectedProjectedBox(TestIntrinsics(), X_CO);
+      EXPECT_NEAR(seen.x_min, expected.x_min, 1e-9);
+      EXPECT_NEAR(seen.y_max, expected.y_max, 1e-9);
+      const std::optional<double> depth =
+          DepthFromBox(camera, X_CO.rotation(), box_O, anchor_O, *camera.Project(anchor_C), seen,
+                       0.25 * anchor_C.z(), 4.0 * anchor_C.z());
+      ASSERT_TRUE(depth.has_value());
+      EXPECT_NEAR(*depth, anchor_C.z(), 1e-6 * anchor_C.z()) << "tz " << tz;
+      // A box 10% wider and taller: 10% nearer (up to the perspective of the box's depth).
+      const Eigen::Vector2d c = seen.Centre();
+      const geometry::Box2 larger{c.x() - 0.55 * seen.Width(), c.y() - 0.55 * seen.Height(),
+                                  c.x() + 0.55 * seen.Width(), c.y() + 0.55 * seen.Height()};
+      const std::optional<double> nearer =
+          DepthFromBox(camera, X_CO.rotation(), box_O, anchor_O, *camera.Project(anchor_C), larger,
+                       0.25 * anchor_C.z(), 4.0 * anchor_C.z());
+      ASSERT_TRUE(nearer.has_value());
+      EXPECT_NEAR(*nearer / anchor_C.z(), 1.0 / 1.1, 0.03);
+    }
+  }
+  const geometry::RigidTransform X_CO =
+      ObjectPose(Eigen::Vector3d(0.4, -0.7, 0.2), Eigen::Vector3d(0.0, 0.0, 0.5));
+  EXPECT_FALSE(DepthFromBox(camera, X_CO.rotation(), box_O, Eigen::Vector3d::Zero(),
+                            Eigen::Vector2d(160.0, 120.0), geometry::Box2{}, 0.1, 2.0)
+                   .has_value());
+  EXPECT_THROW(DepthFromBox(camera, X_CO.rotation(), box_O, Eigen::Vector3d::Zero(),
+                            Eigen::Vector2d(160.0, 120.0), geometry::Box2{0, 0, 10, 10}, 2.0, 1.0),
+               std::invalid_argument);
+}
+
 TEST(NormalisedDepth, IsTheSameForACameraWithTwiceTheFocalLength) {
   const camera::Intrinsics K1 = TestIntrinsics();
   camera::Intrinsics K2 = K1;

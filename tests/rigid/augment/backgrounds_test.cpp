@@ -247,6 +247,43 @@ TEST(BackgroundSource, FolderImagesSmallerThanTheTargetAreEnlargedAndAllFilesAre
   EXPECT_EQ(colours, (std::set<std::string>{"blue", "red"}));
 }
 
+TEST(BackgroundSource, AProceduralShareMixesTheFolderWithTheBuiltInKinds) {
+  testing::TempDir dir;
+  const cv::Scalar red(0, 0, 255);
+  io::WriteImage(dir / "red.png", cv::Mat(120, 160, CV_8UC3, red));
+  const BackgroundSource folder = BackgroundSource::FromFolder(dir.path());
+  // Share 0 is the folder alone, draw for draw.
+  const BackgroundSource none = folder.WithProceduralShare(0.0);
+  for (uint64_t seed = 0; seed < 4; ++seed) {
+    core::Rng a(seed), b(seed);
+    EXPECT_TRUE(Equal(none.Next(kSize, a), folder.Next(kSize, b))) << "seed " << seed;
+  }
+  // Share 0.5: about half of the draws are the flat red image, the others textured.
+  const BackgroundSource mixed = folder.WithProceduralShare(0.5);
+  EXPECT_DOUBLE_EQ(mixed.procedural_share(), 0.5);
+  EXPECT_THAT(mixed.Describe(), HasSubstr("and 50.0% procedural backgrounds"));
+  int from_folder = 0;
+  constexpr int kDraws = 40;
+  for (uint64_t seed = 0; seed < kDraws; ++seed) {
+    core::Rng rng(seed);
+    const cv::Mat background = mixed.Next(kSize, rng);
+    const bool flat_red = MeanStddev(background) < 1.0 && cv::mean(background)[2] > 250.0;
+    if (!flat_red) EXPECT_GT(MeanStddev(background), kMinPixelStddev) << "seed " << seed;
+    from_folder += flat_red;
+  }
+  // Binomial(40, 0.5): 10..30 holds with probability > 0.998.
+  EXPECT_GE(from_folder, 10);
+  EXPECT_LE(from_folder, 30);
+  // Share 1: never the folder.
+  const BackgroundSource all = folder.WithProceduralShare(1.0);
+  for (uint64_t seed = 0; seed < 8; ++seed) {
+    core::Rng rng(seed);
+    EXPECT_GT(MeanStddev(all.Next(kSize, rng)), kMinPixelStddev) << "seed " << seed;
+  }
+  EXPECT_THROW(folder.WithProceduralShare(1.5), std::invalid_argument);
+  EXPECT_THROW(folder.WithProceduralShare(-0.1), std::invalid_argument);
+}
+
 TEST(BackgroundSource, FolderWithoutImagesIsAnErrorNamingIt) {
   testing::TempDir dir;
   io::WriteFileAtomically(dir / "readme.txt", "no images here");

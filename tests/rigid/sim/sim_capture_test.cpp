@@ -417,6 +417,33 @@ TEST(SimCaptureScene, WithoutTheBoardTheObjectStandsOnTheTableAmongClutter) {
             std::string::npos);
 }
 
+TEST(SimCaptureScene, AHiddenObjectLeavesAPictureOfTheWorkspace) {
+  SimCaptureConfig config = CleanConfig(320, 240);
+  config.board = false;
+  config.clutter_objects = 6;
+  SimCaptureScene scene(DefaultBoard(), BuiltinSimObject("drill"), config);
+  config.draw_object = false;
+  SimCaptureScene empty(DefaultBoard(), BuiltinSimObject("drill"), config);
+  const SimFramePose pose = TopDownPose(scene, 0.6);
+  const SimFrame with = scene.Render(pose);
+  const SimFrame without = empty.Render(pose);
+  ASSERT_GT(with.gt_info.px_count_visib, 100);
+  // Nothing of the object is visible, though its silhouette (where it would be) is the same.
+  EXPECT_EQ(without.gt_info.px_count_visib, 0);
+  EXPECT_EQ(without.gt_info.px_count_all, with.gt_info.px_count_all);
+  // The images differ where the object stood and agree elsewhere (the table, the clutter).
+  cv::Mat difference;
+  cv::absdiff(with.rgb, without.rgb, difference);
+  cv::Mat changed;
+  cv::cvtColor(difference, changed, cv::COLOR_BGR2GRAY);
+  changed = changed > 30;
+  const int inside = cv::countNonZero(changed & with.mask);
+  const int outside = cv::countNonZero(changed & ~with.mask);
+  EXPECT_GT(inside, with.gt_info.px_count_visib / 2);
+  // Outside: a few anti-aliased edge pixels (CleanConfig casts no shadows).
+  EXPECT_LT(outside, with.gt_info.px_count_visib / 20);
+}
+
 TEST(SimCaptureScene, TurntableTurnsTheObjectInTheCamera) {
   SimCaptureConfig config = SmallConfig();
   config.mode = SimCaptureMode::kTurntable;

@@ -9,9 +9,10 @@
 //  2. a square crop around the box (side crop_context x the longer box side, resized to
 //     crop_size_px), which the three pose networks see;
 //  3. position: a stacked hourglass on the crop whose heatmap peaks at the image position
-//     (Cx, Cy) of the object origin;
+//     (Cx, Cy) of the anchor: the object origin, or the centre of its 3D box (PoseAnchor),
+//     from which the origin is placed with the estimated rotation;
 //  4. depth: that heatmap concatenated with the crop (4 channels) through a ResNet to one
-//     value: the crop's side length in metres at the object's depth, d = Tz * side_px / f
+//     value: the crop's side length in metres at the anchor's depth, d = Tz * side_px / f
 //     (f = sqrt(fx fy)), divided by the object's box diameter. Tz = d * f / side_px then uses
 //     the intrinsics at hand, as eq. 4.1 does for Tx, Ty, so a model trained with one camera
 //     works with another (the thesis regresses Tz from the whole image, which ties it to the
@@ -69,6 +70,24 @@ const char* RotationCropName(RotationCrop crop);
 /// Parses a RotationCropName(). Throws std::invalid_argument naming the text and the words.
 RotationCrop ParseRotationCrop(const std::string& text);
 
+/// The point of the object that the position and depth networks locate (its image position
+/// and depth); the estimator then places the object's origin from it and the rotation.
+enum class PoseAnchor {
+  /// The object frame's origin O itself (model folders without the field). For the built-in
+  /// objects and most object files it lies at the middle of the object's base, on the table
+  /// and hidden under the object: the networks must read where it is from what surrounds it.
+  kOrigin,
+  /// The centre of the object's 3D box, inside what the camera sees. The origin is then
+  /// t_O = t_anchor - R_CO c_O (c_O the box centre in O): a rotation error of theta moves it
+  /// by at most 2 |c_O| sin(theta / 2), 0.9 cm for the drill at 5 deg.
+  kBoxCentre,
+};
+
+/// "origin" or "box_centre".
+const char* PoseAnchorName(PoseAnchor anchor);
+/// Parses a PoseAnchorName(). Throws std::invalid_argument naming the text and the words.
+PoseAnchor ParsePoseAnchor(const std::string& text);
+
 /// The four sub-networks and the crop geometry. The preset names the sizes it started from.
 struct ApeNetworkConfig {
   /// Detector input size (px): the image is resized to it (aspect ratio not kept), each in
@@ -101,6 +120,13 @@ struct ApeNetworkConfig {
   double rotation_crop_context = 1.0;
   /// Frame of the rotation target.
   RotationFrame rotation_frame = RotationFrame::kViewingRay;
+  /// The point the position heatmap peaks at and whose depth the depth network reads.
+  PoseAnchor anchor = PoseAnchor::kOrigin;
+  /// Weight of the depth read off the refined 2D box with the estimated rotation and the
+  /// object's box (DepthFromBox, crop_geometry.h) against the depth network's, in [0, 1]:
+  /// Tz = Tz_net^(1 - w) Tz_box^w (0: the depth network alone; model folders without the
+  /// field). Used by the estimator only: training does not change.
+  double box_depth_weight = 0.0;
   /// Standard deviation of the Gaussian heatmap targets, in heatmap pixels (1/4 of the input
   /// pixels), in (0, 16].
   double heatmap_sigma = 1.0;
@@ -113,9 +139,10 @@ struct ApeNetworkConfig {
 
 /// The preset network sizes: "cpu" (default; chosen by measurement for 2 CPU cores: crops of
 /// 64 px, ResNet-18 of base width 16, a two-stack hourglass of 32 channels, a 128 x 96 detector
-/// hourglass of depth 3 and 16 channels) and "thesis"
-/// (ResNet-152 of base width 64, two stacks of depth 4 with 256 channels, 256 px crops, a
-/// 512 x 384 detector). Throws std::invalid_argument naming the preset and the choices.
+/// hourglass of depth 3 and 16 channels), "long" (the same networks, for a 2-hour training)
+/// and "thesis" (ResNet-152 of base width 64, two stacks of depth 4 with 256 channels, 256 px
+/// crops, a 512 x 384 detector). Throws std::invalid_argument naming the preset and the
+/// choices.
 ApeNetworkConfig ApeNetworkPreset(const std::string& preset);
 /// The names ApeNetworkPreset() accepts.
 const std::vector<std::string>& ApeNetworkPresetNames();
@@ -173,6 +200,11 @@ struct ApeDataConfig {
   /// Probability that a training sample keeps its captured background instead of a blended
   /// one, in [0, 1]. Some real backgrounds keep the network used to the capture table.
   double keep_background_probability = 0.2;
+  /// With backgrounds_dir: the probability that a blended sample draws one of the built-in
+  /// procedural backgrounds instead of a folder image, in [0, 1] (0: the folder alone). A
+  /// folder of one workspace (sim-capture --no-object, or a video of the user's table) then
+  /// adds clutter the object must be told apart from, and the procedural kinds keep variety.
+  double procedural_background_probability = 0.0;
   /// Blend mode, mask source, mask dilation and photometric jitter ranges, as `augment` uses
   /// them (only those fields are read). A config file's "blend" fields go over these defaults.
   AugmentConfig blend = DefaultApeBlend();
@@ -227,7 +259,7 @@ ApeDataConfig ApeDataConfigFromJson(const nlohmann::json& json, const std::strin
 
 /// Everything `graspose train` needs besides the data and the object.
 struct ApeTrainConfig {
-  /// The preset the network starts from ("cpu" or "thesis").
+  /// The preset the network starts from ("cpu", "long" or "thesis").
   std::string preset = "cpu";
   /// The networks (the preset's unless overridden).
   ApeNetworkConfig network = ApeNetworkPreset("cpu");
@@ -279,7 +311,9 @@ nlohmann::json ToJson(const ApeTrainConfig& config);
 /// fields keep their defaults; schedule.total_steps defaults to `steps`. Throws
 /// std::invalid_argument naming `source` and the field.
 ApeTrainConfig ApeTrainConfigFromJson(const nlohmann::json& json, const std::string& source);
-/// The default config of a preset (its network; steps and batch size chosen for it).
+/// The default config of a preset (its network; steps and batch size chosen for it): "cpu"
+/// 2400 steps of 32 (the demo trains 1600), "long" 32000 steps of 32 (2 hours on 2 cores,
+/// validation every 500, patience 20), "thesis" 40000 steps of 16.
 ApeTrainConfig ApeTrainPreset(const std::string& preset);
 
 }  // namespace graspose::rigid

@@ -95,17 +95,22 @@ struct ApeSample {
   Eigen::Matrix3d rotation_target = Eigen::Matrix3d::Identity();
 };
 
+/// Where `anchor` lies in the object frame (m): zero for kOrigin, the centre of `box_O` (the
+/// object's 3D box in O) for kBoxCentre.
+Eigen::Vector3d PoseAnchorInObject(PoseAnchor anchor, const geometry::Box3& box_O);
+
 /// Makes samples from labelled images. Thread-safe: Make() may run on several threads; the
 /// image cache fills under a lock.
 class ApeSampler {
  public:
   /// `training`: random crop/detector/photometric jitter and blending; otherwise validation:
   /// the same draws for an index every time, from `seed`. `backgrounds` are those of the
-  /// split (training or validation). Throws std::invalid_argument for an invalid config or no
-  /// records.
+  /// split (training or validation). The position and depth targets are those of the point
+  /// `anchor_O` of the object frame (PoseAnchorInObject(network.anchor, box); zero: the
+  /// origin). Throws std::invalid_argument for an invalid config or no records.
   ApeSampler(std::vector<ApeImageRecord> records, const ApeNetworkConfig& network,
              const ApeDataConfig& data, BackgroundSource backgrounds, double diameter_m,
-             bool training);
+             bool training, const Eigen::Vector3d& anchor_O = Eigen::Vector3d::Zero());
   ~ApeSampler();
   ApeSampler(const ApeSampler&) = delete;
   ApeSampler& operator=(const ApeSampler&) = delete;
@@ -123,6 +128,8 @@ class ApeSampler {
   int64_t size() const;
   /// The records.
   const std::vector<ApeImageRecord>& records() const;
+  /// The anchor in the camera of record `index`'s image: X_CO anchor_O (m).
+  Eigen::Vector3d AnchorInCamera(int64_t index) const;
 
  private:
   struct State;

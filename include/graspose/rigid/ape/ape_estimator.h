@@ -62,10 +62,15 @@ struct ApeEstimate {
   /// The pose, the box (the depth network's refined box when it reads one, else the
   /// detection's) and the score (the detector's).
   io::PoseEstimate pose;
-  /// The object origin's image position (Cx, Cy) from the position network (px).
+  /// The anchor's image position (Cx, Cy) from the position network (px): the object origin's,
+  /// or its box centre's (ApeNetworkConfig::anchor).
   Eigen::Vector2d centre_px = Eigen::Vector2d::Zero();
-  /// Tz from the depth network (m).
+  /// The anchor's Tz (m): the depth network's, blended with the depth read off the box when
+  /// ApeNetworkConfig::box_depth_weight > 0.
   double tz_m = 0.0;
+  /// The depth network's Tz alone (m), and the box's (0 when not used or not found).
+  double network_tz_m = 0.0;
+  double box_tz_m = 0.0;
   /// Wall times (s): detector, pose networks, total (image conversion included).
   double detect_time_s = 0.0;
   double pose_time_s = 0.0;

@@ -13,6 +13,7 @@
 
 #include "graspose/camera/pinhole_camera.h"
 #include "graspose/geometry/box.h"
+#include "graspose/geometry/rigid_transform.h"
 #include "graspose/rigid/ape/ape_config.h"
 
 namespace graspose::rigid {
@@ -112,5 +113,22 @@ Eigen::Vector2d HeatmapToInputPixels(const Eigen::Vector2d& xy);
 Eigen::Vector4d EncodeCropBox(const geometry::Box2& box_in_crop, int crop_size);
 /// The inverse of EncodeCropBox(); the width and height are kept >= 1/64 of the crop side.
 geometry::Box2 DecodeCropBox(const Eigen::Vector4d& encoded, int crop_size);
+
+/// The 2D bound of the object's 3D box `box_O` seen at X_CO (px, Box2 edges), clipped to the
+/// image; empty when a corner lies behind the camera.
+geometry::Box2 ProjectedBox(const camera::PinholeCamera& camera, const geometry::Box3& box_O,
+                            const geometry::RigidTransform& X_CO);
+
+/// The depth (m) of the anchor `anchor_O` (a point of O) on the ray through `anchor_px` at
+/// which the object's 3D box `box_O`, turned by R_CO, projects (ProjectedBox) to a box the
+/// size of `box`: least squares in log width and log height, searched over [tz_min, tz_max]
+/// (0 < tz_min < tz_max). The pose networks' box outputs learn the projected 3D box's bound
+/// (the capture's masks are its hull), so with a good rotation this reads the depth from
+/// the box and the object's known size. nullopt when `box` is empty or no depth in the range
+/// keeps every corner in front of the camera.
+std::optional<double> DepthFromBox(const camera::PinholeCamera& camera, const Eigen::Matrix3d& R_CO,
+                                   const geometry::Box3& box_O, const Eigen::Vector3d& anchor_O,
+                                   const Eigen::Vector2d& anchor_px, const geometry::Box2& box,
+                                   double tz_min, double tz_max);
 
 }  // namespace graspose::rigid

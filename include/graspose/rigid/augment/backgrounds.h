@@ -72,6 +72,12 @@ class BackgroundSource {
   /// Procedural() when `folder` is empty, FromFolder(folder) otherwise.
   static BackgroundSource FromFolderOrProcedural(const std::filesystem::path& folder);
 
+  /// This source with a share of procedural backgrounds: from a folder, each Next() draws a
+  /// procedural one with probability `share` (in [0, 1]; 0 draws nothing extra from the rng,
+  /// so it is the folder alone, as before). No effect on a procedural source. Throws
+  /// std::invalid_argument naming the value when it is out of range.
+  BackgroundSource WithProceduralShare(double share) const;
+
   /// A background of `size` (width x height px), CV_8UC3 BGR. From a folder: a uniformly
   /// drawn image, flipped left-right with probability 1/2, a crop with the aspect ratio of
   /// `size` covering 50% to 100% (in width) of the largest such crop at a random position,
@@ -80,6 +86,8 @@ class BackgroundSource {
   /// naming the file when a drawn image cannot be read or decoded.
   cv::Mat Next(cv::Size size, core::Rng& rng) const;
 
+  /// The probability of a procedural background from a folder source (WithProceduralShare).
+  double procedural_share() const { return procedural_share_; }
   /// True for the built-in procedural backgrounds.
   bool is_procedural() const { return image_files_.empty(); }
   /// The folder's image files, in natural order (empty when procedural).
@@ -93,6 +101,7 @@ class BackgroundSource {
 
   std::filesystem::path folder_;
   std::vector<std::filesystem::path> image_files_;
+  double procedural_share_ = 0.0;
 };
 
 }  // namespace graspose::rigid

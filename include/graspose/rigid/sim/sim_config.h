@@ -124,6 +124,11 @@ struct SimCaptureConfig {
   /// and colour, drawn per session; none touches the object's footprint), in [0, 30]. They
   /// occlude the object now and then.
   int clutter_objects = 0;
+  /// Draw the object in the colour image. False: the same world with the object hidden (its
+  /// ground truth is still written, with nothing visible), so the frames are pictures of the
+  /// workspace without it: training backgrounds (`train --backgrounds`), as a user would film
+  /// their own table before putting the object on it.
+  bool draw_object = true;
 
   /// Resolution of the board texture (px per metre of board), in [1000, 20000]; the texture's
   /// longer side must stay <= 8192 px. 5000 px/m keeps the cell edges crisp at 0.35 m with a
