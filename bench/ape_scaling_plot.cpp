@@ -31,9 +31,9 @@ int main(int argc, char** argv) {
     std::cerr << "ape_scaling_plot: cannot read \"" << argv[1] << "\"\n";
     return 1;
   }
-  // (object, config, sessions, steps) -> row; a later line replaces an earlier one. Rows whose
-  // depth is the depth network's alone (box_depth_weight 0, or rows from before the field)
-  // are their own configuration, named "... (depth net)".
+  // (object, config, sessions, steps) -> row; a later line replaces an earlier one. Rows scored
+  // with another box_depth_weight than the default 0.5 are their own configuration, named
+  // "... (depth net)" for 0 (or rows from before the field), "... (w 0.70)" otherwise.
   std::map<std::tuple<std::string, std::string, int, int64_t>, json> rows;
   std::string line;
   for (int number = 1; std::getline(in, line); ++number) {
@@ -42,7 +42,12 @@ int main(int argc, char** argv) {
     try {
       row = json::parse(line);
       std::string config = row.at("config").get<std::string>();
-      if (row.value("box_depth_weight", 0.0) == 0.0) config += " (depth net)";
+      const double weight = row.value("box_depth_weight", 0.0);
+      if (weight == 0.0) {
+        config += " (depth net)";
+      } else if (weight != 0.5) {
+        config += " (w " + core::Fixed(weight, 2) + ")";
+      }
       rows[{row.at("object").get<std::string>(), config, row.at("sessions").get<int>(),
             row.at("steps").get<int64_t>()}] = row;
     } catch (const json::exception& error) {

@@ -5,8 +5,9 @@
 # study's results.jsonl (docs/BENCHMARKS.md, "Rigid objects IX"). The model folder is copied
 # (OUT/reeval/...) and only the copy's manifest changes.
 #
-#   bench/ape_scaling_reeval.sh MODEL_FOLDER DEMO_FOLDER OBJECT NAME STEPS WEIGHT
+#   bench/ape_scaling_reeval.sh MODEL_FOLDER DEMO_FOLDER OBJECT NAME STEPS WEIGHT [SESSIONS]
 #
+# SESSIONS: the labelled sessions the model was trained on (default 6), for the row.
 # OUT is $SCALING_OUT (default out/rigid/scaling).
 set -euo pipefail
 src="$1"
@@ -15,6 +16,7 @@ object="$3"
 name="$4"
 steps="$5"
 weight="$6"
+sessions="${7:-6}"
 out="${SCALING_OUT:-out/rigid/scaling}"
 run="$out/reeval/${object}_${name}_${steps}_w${weight}"
 rm -rf "$run"
@@ -28,5 +30,5 @@ manifest = json.load(open(path))
 manifest["config"]["network"]["box_depth_weight"] = weight
 json.dump(manifest, open(path, "w"))
 PY
-"$(dirname "$0")/ape_scaling_score.sh" "$run" "$demo" "$object" "$name" "$steps" 6 \
+"$(dirname "$0")/ape_scaling_score.sh" "$run" "$demo" "$object" "$name" "$steps" "$sessions" \
   '{"reevaluated": true}'

@@ -299,6 +299,7 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
     std::vector<rigid::ObjectPoseEval> same_rows;  // same session, unseen backgrounds
     std::map<std::string, double> stage_s;
     std::set<int64_t> trained_steps;
+    size_t workspace_models = 0;  // Models trained on their workspace pictures.
     for (size_t k = 0; k < settings->objects.size(); ++k) {
       const std::string& name = settings->objects[k];
       const fs::path dir = out / name;
@@ -325,8 +326,22 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
       t = std::chrono::steady_clock::now();
       const rigid::ObjectConfig object = rigid::ReadObjectFile(dir / "session" / "object.json");
       names[object.obj_id] = name;
+      const fs::path model = dir / "model";
+      bool trained = false;
+      if (fs::exists(model / rigid::kApeSummaryFile)) {
+        const json summary = io::ReadJsonFile(model / rigid::kApeSummaryFile);
+        trained = summary.value("stop_reason", "") != "interrupted";
+      }
+      // A model folder started without the workspace pictures (an earlier run, or one from
+      // before them) goes on as it began.
+      const bool started_without = fs::exists(model / rigid::kApeTrainConfigFile) &&
+                                   io::ReadJsonFile(model / rigid::kApeTrainConfigFile)
+                                       .value("data", json::object())
+                                       .value("backgrounds_dir", std::string())
+                                       .empty();
       rigid::ApeTrainConfig object_config = train_config;
-      if (settings->workspace_frames > 0 && object_config.data.backgrounds_dir.empty()) {
+      if (!trained && !started_without && settings->workspace_frames > 0 &&
+          object_config.data.backgrounds_dir.empty()) {
         GRASPOSE_LOG(kInfo) << "demo: " << name << ": pictures of the workspace without it";
         const auto t_workspace = std::chrono::steady_clock::now();
         RunSession(WorkspaceConfig(settings->workspace_frames, seed + 3000), name,
@@ -337,12 +352,6 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
             !document["data"].contains("procedural_background_probability")) {
           object_config.data.procedural_background_probability = kWorkspaceProceduralShare;
         }
-      }
-      const fs::path model = dir / "model";
-      bool trained = false;
-      if (fs::exists(model / rigid::kApeSummaryFile)) {
-        const json summary = io::ReadJsonFile(model / rigid::kApeSummaryFile);
-        trained = summary.value("stop_reason", "") != "interrupted";
       }
       if (!trained) {
         const rigid::ApeTrainSummary summary =
@@ -383,6 +392,11 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
       entry["same_session"] = rigid::ToJson(same_session);
       entry["same_session"]["protocol"] = kSameSession;
       entry["model"] = io::ReadJsonFile(model / rigid::kApeSummaryFile);
+      // What the model was trained on (a folder reused from an earlier run may differ).
+      workspace_models +=
+          io::ReadJsonFile(model / rigid::kApeTrainConfigFile)
+              .value("data", json::object())
+              .value("backgrounds_dir", std::string()) == (dir / "workspace" / "frames").string();
       trained_steps.insert(entry["model"].value("steps", int64_t{0}));
       report[name] = entry;
     }
@@ -401,12 +415,15 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
        << "Each object: " << settings->frames << " training frames in " << settings->sessions
        << " sessions labelled by `capture`, " << steps_text << " training steps (preset "
        << train_config.preset << ")"
-       << (settings->workspace_frames > 0 && train_config.data.backgrounds_dir.empty()
-               ? ", blended onto " + std::to_string(settings->workspace_frames) +
-                     " pictures of its workspace without it (another table, lights and " +
+       << (workspace_models == 0
+               ? std::string(", blended onto procedural backgrounds")
+               : std::string(workspace_models < settings->objects.size() ? ", for some objects"
+                                                                         : "") +
+                     ", blended onto pictures of its workspace without it "
+                     "(another table, lights and " +
                      std::to_string(kWorkspaceClutter) +
-                     " other objects; `workspace/`) and onto procedural backgrounds"
-               : std::string(", blended onto procedural backgrounds"))
+                     " other objects; `workspace/`) and onto procedural "
+                     "backgrounds")
        << ". Two tests:\n\n"
        << "- **" << kNewSession << "**: " << settings->test_frames
        << " frames of a new simulated session (other table, lights and camera path, no marker "

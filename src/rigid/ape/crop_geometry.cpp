@@ -237,7 +237,9 @@ std::optional<double> DepthFromBox(const camera::PinholeCamera& camera, const Ei
   GRASPOSE_CHECK_ARG(tz_min > 0.0 && tz_max > tz_min && std::isfinite(tz_max),
                      "DepthFromBox: the range [" << tz_min << ", " << tz_max
                                                  << "] must be positive and increasing");
-  if (box.IsEmpty() || box.Width() <= 0.0 || box.Height() <= 0.0) return std::nullopt;
+  // The projection is clipped to the image, so the box is too.
+  const geometry::Box2 target = box.Clip(camera.width_px(), camera.height_px());
+  if (target.IsEmpty()) return std::nullopt;
   const Eigen::Vector3d ray = camera.Unproject(anchor_px);  // z = 1
   const Eigen::Vector3d turned_anchor = R_CO * anchor_O;
   // The mismatch at depth exp(s); infinite where a corner is behind the camera.
@@ -248,8 +250,8 @@ std::optional<double> DepthFromBox(const camera::PinholeCamera& camera, const Ei
     if (seen.IsEmpty() || seen.Width() <= 0.0 || seen.Height() <= 0.0) {
       return std::numeric_limits<double>::infinity();
     }
-    const double dw = std::log(seen.Width() / box.Width());
-    const double dh = std::log(seen.Height() / box.Height());
+    const double dw = std::log(seen.Width() / target.Width());
+    const double dh = std::log(seen.Height() / target.Height());
     return dw * dw + dh * dh;
   };
   // A scan over log depth (clipping at the image border makes the mismatch flat or bumpy

@@ -51,6 +51,7 @@ ApeNetworkConfig UnusualNetwork() {
   config.rotation_crop_context = 1.35;
   config.heatmap_sigma = 1.75;
   config.anchor = PoseAnchor::kBoxCentre;
+  config.box_depth_weight = 0.25;  // Not the presets' 0.5.
   config.ValidateOrThrow();
   return config;
 }
@@ -421,6 +422,12 @@ TEST(ApeTrainConfigJson, BadValuesNameTheFieldAndValue) {
               HasSubstr("blend_box_probability (1.5)"));
   EXPECT_THAT(TrainMessage({{"data", {{"blend_box_margin", -0.1}}}}),
               HasSubstr("blend_box_margin (-0.1)"));
+  EXPECT_THAT(TrainMessage({{"data", {{"procedural_background_probability", 1.2}}}}),
+              HasSubstr("procedural_background_probability (1.2)"));
+  EXPECT_THAT(TrainMessage({{"network", {{"box_depth_weight", -0.5}}}}),
+              AllOf(HasSubstr("train.json"), HasSubstr("box_depth_weight (-0.5)")));
+  EXPECT_THAT(TrainMessage({{"network", {{"anchor", "centre"}}}}),
+              AllOf(HasSubstr("\"centre\""), HasSubstr("\"box_centre\"")));
   EXPECT_THAT(TrainMessage({{"preset", "tiny"}}),
               AllOf(HasSubstr("\"tiny\""), HasSubstr("\"cpu\""), HasSubstr("\"thesis\"")));
   EXPECT_THAT(TrainMessage({{"network", {{"rotation_frame", "object"}}}}),

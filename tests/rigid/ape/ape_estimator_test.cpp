@@ -226,11 +226,18 @@ TEST_F(ApeTrainTest, TheBoxCentreAnchorPlacesTheOriginFromTheRotation) {
   ASSERT_TRUE(from_box.has_value());
   EXPECT_NEAR(*from_box, estimate.box_tz_m, 1e-6);
 
-  // A model folder from before the field located the origin.
+  // A model folder from before the fields located the origin with the depth network alone.
   nlohmann::json manifest = io::ReadJsonFile(out / "m" / kApeModelDir / "manifest.json");
   manifest["config"]["network"].erase("anchor");
+  manifest["config"]["network"].erase("box_depth_weight");
   io::WriteJsonFile(out / "m" / kApeModelDir / "manifest.json", manifest);
-  EXPECT_EQ(ApeEstimator(out / "m", "cpu").network_config().anchor, PoseAnchor::kOrigin);
+  ApeEstimator old(out / "m", "cpu");
+  EXPECT_EQ(old.network_config().anchor, PoseAnchor::kOrigin);
+  EXPECT_EQ(old.network_config().box_depth_weight, 0.0);
+  const ApeEstimate network_only =
+      old.EstimateFromBox(image, camera, {{40.0, 30.0, 90.0, 70.0}, 0.8}, false);
+  EXPECT_EQ(network_only.tz_m, network_only.network_tz_m);
+  EXPECT_EQ(network_only.box_tz_m, 0.0);
 }
 
 TEST_F(ApeTrainTest, PosesDoNotDependOnTheCameraMatrix) {

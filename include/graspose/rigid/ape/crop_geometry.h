@@ -122,10 +122,13 @@ geometry::Box2 ProjectedBox(const camera::PinholeCamera& camera, const geometry:
 /// The depth (m) of the anchor `anchor_O` (a point of O) on the ray through `anchor_px` at
 /// which the object's 3D box `box_O`, turned by R_CO, projects (ProjectedBox) to a box the
 /// size of `box`: least squares in log width and log height, searched over [tz_min, tz_max]
-/// (0 < tz_min < tz_max). The pose networks' box outputs learn the projected 3D box's bound
-/// (the capture's masks are its hull), so with a good rotation this reads the depth from
-/// the box and the object's known size. nullopt when `box` is empty or no depth in the range
-/// keeps every corner in front of the camera.
+/// (0 < tz_min < tz_max; `box` is clipped to the image as the projection is). The pose
+/// networks' box outputs learn the box of their training labels: with `capture`'s labels
+/// (masks that are the hull of the projected 3D box) the projected 3D box's bound, so with a
+/// good rotation this reads the depth from the box and the object's known size. Boxes of
+/// visible silhouettes (BOP datasets, occlusion) are smaller and read too far: train such
+/// models with box_depth_weight 0. nullopt when the clipped box is empty or no depth in the
+/// range keeps every corner in front of the camera.
 std::optional<double> DepthFromBox(const camera::PinholeCamera& camera, const Eigen::Matrix3d& R_CO,
                                    const geometry::Box3& box_O, const Eigen::Vector3d& anchor_O,
                                    const Eigen::Vector2d& anchor_px, const geometry::Box2& box,
