@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -100,6 +101,15 @@ rigid::SimCaptureConfig WorkspaceConfig(int frames, int64_t seed) {
   config.clutter_objects = kWorkspaceClutter;
   config.frame_format = rigid::SimFrameFormat::kJpg;
   return config;
+}
+
+// The backgrounds folder a model folder's training was given ("" for the procedural ones);
+// nullopt before its training began.
+std::optional<std::string> TrainedBackgroundsDir(const fs::path& model) {
+  if (!fs::exists(model / rigid::kApeTrainConfigFile)) return std::nullopt;
+  return io::ReadJsonFile(model / rigid::kApeTrainConfigFile)
+      .value("data", json::object())
+      .value("backgrounds_dir", std::string());
 }
 
 void RunSession(const rigid::SimCaptureConfig& config, const std::string& object,
@@ -334,11 +344,8 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
       }
       // A model folder started without the workspace pictures (an earlier run, or one from
       // before them) goes on as it began.
-      const bool started_without = fs::exists(model / rigid::kApeTrainConfigFile) &&
-                                   io::ReadJsonFile(model / rigid::kApeTrainConfigFile)
-                                       .value("data", json::object())
-                                       .value("backgrounds_dir", std::string())
-                                       .empty();
+      const std::optional<std::string> begun_with = TrainedBackgroundsDir(model);
+      const bool started_without = begun_with.has_value() && begun_with->empty();
       rigid::ApeTrainConfig object_config = train_config;
       if (!trained && !started_without && settings->workspace_frames > 0 &&
           object_config.data.backgrounds_dir.empty()) {
@@ -393,10 +400,7 @@ Command RegisterDemoCommand(CLI::App& parent, GlobalOptions& options) {
       entry["same_session"]["protocol"] = kSameSession;
       entry["model"] = io::ReadJsonFile(model / rigid::kApeSummaryFile);
       // What the model was trained on (a folder reused from an earlier run may differ).
-      workspace_models +=
-          io::ReadJsonFile(model / rigid::kApeTrainConfigFile)
-              .value("data", json::object())
-              .value("backgrounds_dir", std::string()) == (dir / "workspace" / "frames").string();
+      workspace_models += TrainedBackgroundsDir(model) == (dir / "workspace" / "frames").string();
       trained_steps.insert(entry["model"].value("steps", int64_t{0}));
       report[name] = entry;
     }
